@@ -1,0 +1,74 @@
+"""The `dyngrasp` command line."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from dyngrasp.config import load_config
+from dyngrasp.exceptions import DyngraspError
+
+EPILOG = """examples:
+  dyngrasp bench motion --json
+  dyngrasp demo --seed 3
+"""
+
+
+def _bench_motion(args: argparse.Namespace) -> int:
+    from dyngrasp.eval import bench_motion
+    from dyngrasp.eval.reporting import emit
+
+    cfg = load_config(args.config)
+    result = bench_motion.run(cfg, ticks=args.ticks, ik_targets=args.ik_targets,
+                              track_s=args.track_s, rtf_s=args.rtf_s, seed=args.seed)
+    emit(result, args.json, "dyngrasp bench motion")
+    return 0
+
+
+def _demo(args: argparse.Namespace) -> int:
+    from dyngrasp.demo import run_demo
+
+    return run_demo(load_config(args.config), seed=args.seed, duration_s=args.duration)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="dyngrasp", description=__doc__, epilog=EPILOG,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    bench = sub.add_parser("bench", help="speed and quality benchmarks")
+    bench_sub = bench.add_subparsers(dest="bench", required=True)
+    motion = bench_sub.add_parser(
+        "motion", help="servo tick, IK, tracking error, limit violations, sim real-time factor",
+        epilog="example:\n  dyngrasp bench motion --json --ticks 20000",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    motion.add_argument("--config", help="cell config YAML (defaults: the paper's numbers)")
+    motion.add_argument("--json", action="store_true", help="print one JSON object last")
+    motion.add_argument("--seed", type=int, default=0)
+    motion.add_argument("--ticks", type=int, default=10_000, help="servo ticks to time")
+    motion.add_argument("--ik-targets", type=int, default=500)
+    motion.add_argument("--track-s", type=float, default=12.0, help="simulated seconds of tracking")
+    motion.add_argument("--rtf-s", type=float, default=10.0, help="simulated seconds for the RTF")
+    motion.set_defaults(func=_bench_motion)
+
+    demo = sub.add_parser("demo", help="the main job: fish catching in the simulated cell",
+                          epilog="example:\n  dyngrasp demo --seed 3",
+                          formatter_class=argparse.RawDescriptionHelpFormatter)
+    demo.add_argument("--config")
+    demo.add_argument("--seed", type=int, default=0)
+    demo.add_argument("--duration", type=float, default=20.0, help="simulated seconds")
+    demo.set_defaults(func=_demo)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except DyngraspError as err:
+        print(f"dyngrasp: error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

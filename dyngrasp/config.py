@@ -1,0 +1,237 @@
+"""Typed, validated configuration. Configs are data: loaded and checked once, then passed down.
+
+Every section has the paper's / DESIGN.md's numbers as defaults, so an empty YAML file is a
+valid cell. An unknown or out-of-range field raises ConfigError naming the file and the field.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from dyngrasp.exceptions import ConfigError
+
+PositiveFloat = Annotated[float, Field(gt=0)]
+Vec3 = tuple[float, float, float]
+Joint7 = tuple[float, float, float, float, float, float, float]
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+# --- robot -----------------------------------------------------------------------------------
+
+
+class GripperConfig(_Section):
+    """Robotiq 2F-85-like parallel gripper."""
+
+    max_width_m: float = Field(0.085, gt=0, le=0.085, description="Full stroke (m).")
+    force_n: float = Field(20.0, gt=0, le=235, description="Closing force limit per finger (N).")
+    closing_time_s: float = Field(0.3, gt=0, le=2.0, description="Open-to-closed time (s).")
+
+
+class CameraConfig(_Section):
+    """L515-like wrist camera (intrinsics follow from the size and the vertical field of view)."""
+
+    width_px: int = Field(320, ge=16, le=1920)
+    height_px: int = Field(240, ge=16, le=1080)
+    fovy_deg: float = Field(55.0, gt=10, lt=120, description="Vertical field of view (deg).")
+    rate_hz: float = Field(30.0, gt=0, le=120)
+    min_range_m: float = Field(0.1, ge=0, lt=1.0, description="Closer returns are dropped (m).")
+    max_range_m: float = Field(3.0, gt=0.2, le=10.0)
+    renderer: Literal["auto", "gl", "raycast"] = Field(
+        "auto", description="gl: MuJoCo renderer (MUJOCO_GL=egl); raycast: GL-free mj_multiRay."
+    )
+
+
+class CameraNoiseConfig(_Section):
+    """L515-like depth noise; sigma(z) = sigma_base_m + sigma_quadratic * z^2."""
+
+    enabled: bool = True
+    sigma_base_m: float = Field(0.002, ge=0, le=0.05)
+    sigma_quadratic: float = Field(0.003, ge=0, le=0.1, description="Growth with range (1/m).")
+    bias_sigma_m: float = Field(0.002, ge=0, le=0.05, description="Per-frame depth bias (m).")
+    grazing_dropout_deg: float = Field(78.0, gt=0, le=90, description="Incidence beyond this drops.")
+    random_dropout: float = Field(0.005, ge=0, le=1, description="Low-return dropout probability.")
+    water_dropout: float = Field(0.6, ge=0, le=1, description="Dropout probability below the surface.")
+    flying_pixel_prob: float = Field(0.3, ge=0, le=1, description="Mixed depth at depth edges.")
+    edge_threshold_m: float = Field(0.02, gt=0, le=1)
+
+
+class RobotConfig(_Section):
+    """The arm, its gripper and its wrist camera."""
+
+    mjcf: str = Field("rizon4/rizon4.xml", description="Path relative to the robots package.")
+    q_home: Joint7 = (0.0, -0.70, 0.0, 1.57, 0.0, 0.70, 0.0)
+    q_ready: Joint7 = (0.0, -0.25, 0.0, 1.75, 0.0, 0.50, 0.0)
+    gripper: GripperConfig = GripperConfig()
+    camera: CameraConfig = CameraConfig()
+    camera_noise: CameraNoiseConfig = CameraNoiseConfig()
+
+
+# --- simulated world -------------------------------------------------------------------------
+
+
+class TankConfig(_Section):
+    """Fish tank in the robot base frame (m)."""
+
+    center_xy: tuple[float, float] = (0.43, 0.0)
+    size_xy: tuple[PositiveFloat, PositiveFloat] = (0.5, 0.8)
+    floor_z: float = -0.40
+    water_depth: float = Field(0.25, gt=0.05, le=1.0)
+    wall_height_above_water: float = Field(0.05, ge=0)
+    bin_center_xy: tuple[float, float] = (-0.05, 0.55)
+    bin_size_xy: tuple[PositiveFloat, PositiveFloat] = (0.30, 0.22)
+    fluid_density: float = Field(1000.0, ge=0)
+    fluid_viscosity: float = Field(0.0009, ge=0)
+
+    @property
+    def water_z(self) -> float:
+        return self.floor_z + self.water_depth
+
+
+class FishConfig(_Section):
+    """Robot fish: dynamic free bodies with thrust along their heading."""
+
+    count: int = Field(8, ge=0, le=24)
+    max_speed_mps: float = Field(0.2, ge=0, le=1.0, description="Before speed_scale.")
+    speed_scale: float = Field(1.0, ge=0, le=3.0)
+    friction: float = Field(0.2, gt=0, le=2.0, description="Sliding friction mu of fish skin.")
+    change_interval_s: tuple[PositiveFloat, PositiveFloat] = (0.5, 2.0)
+    max_thrust_n: float = Field(0.08, gt=0, le=2.0)
+    swim_depth_m: tuple[float, float] = Field(
+        (0.012, 0.03), description="Depth range of the fish centre below the surface (m)."
+    )
+    wall_margin_m: float = Field(0.07, ge=0)
+
+    @model_validator(mode="after")
+    def _ranges(self) -> FishConfig:
+        if self.change_interval_s[0] > self.change_interval_s[1]:
+            raise ValueError("change_interval_s must be (min, max)")
+        if self.swim_depth_m[0] > self.swim_depth_m[1]:
+            raise ValueError("swim_depth_m must be (min, max)")
+        return self
+
+
+class SimConfig(_Section):
+    """Physics of the simulated cell."""
+
+    timestep_s: float = Field(0.001, gt=0, le=0.004, description="Above 4 ms wet fish slip out.")
+    noslip_iterations: int = Field(2, ge=0, le=10)
+    impratio: float = Field(10.0, ge=1)
+    tank: TankConfig = TankConfig()
+    fish: FishConfig = FishConfig()
+
+
+# --- motion stack ----------------------------------------------------------------------------
+
+
+class ArmDriverConfig(_Section):
+    """Joint PD around the commanded trajectory, with gravity compensation, at the physics rate."""
+
+    kp: Joint7 = (3000.0, 3000.0, 1500.0, 1500.0, 500.0, 500.0, 200.0)
+    kd: Joint7 = (60.0, 60.0, 35.0, 35.0, 12.0, 12.0, 6.0)
+
+
+class IKConfig(_Section):
+    """Damped least squares IK on the TCP frame."""
+
+    damping_min: float = Field(1e-4, ge=0, description="lambda^2 far from singularities.")
+    damping_max: float = Field(0.02, gt=0, description="lambda^2 at a singularity.")
+    manipulability_threshold: float = Field(0.01, gt=0, description="Below it damping grows.")
+    posture_gain: float = Field(0.05, ge=0, le=1, description="Nullspace pull toward q_ready.")
+    joint_margin_rad: float = Field(0.1, ge=0, le=0.5)
+    max_iterations: int = Field(200, ge=1)
+    tolerance_m: float = Field(1e-4, gt=0)
+    tolerance_rad: float = Field(1e-3, gt=0)
+    max_step_rad: float = Field(0.3, gt=0, description="Per-iteration joint step clamp.")
+
+
+class WorkspaceConfig(_Section):
+    """Axis-aligned box in the base frame that TCP targets are clamped into (m)."""
+
+    min_xyz: Vec3 = (0.12, -0.45, -0.30)
+    max_xyz: Vec3 = (0.72, 0.65, 0.55)
+
+    @model_validator(mode="after")
+    def _ordered(self) -> WorkspaceConfig:
+        if any(lo >= hi for lo, hi in zip(self.min_xyz, self.max_xyz)):
+            raise ValueError("min_xyz must be below max_xyz on every axis")
+        return self
+
+
+class ServoConfig(_Section):
+    """Ruckig + IK servo with MoveIt-Servo-like safety."""
+
+    rate_hz: float = Field(500.0, gt=10, le=2000)
+    velocity_scale: float = Field(0.8, gt=0, le=1.0, description="Fraction of joint velocity limits.")
+    max_acceleration: Joint7 = (8.0, 8.0, 10.0, 10.0, 15.0, 15.0, 15.0)
+    max_jerk: Joint7 = (200.0, 200.0, 250.0, 250.0, 400.0, 400.0, 400.0)
+    ik_iterations_per_tick: int = Field(1, ge=1, le=20)
+    stale_timeout_s: float = Field(0.1, gt=0, description="Older targets -> decelerate and hold.")
+    deadband_rad: float = Field(1e-6, ge=0)
+    posture_gain_per_s: float = Field(0.5, ge=0, le=20, description="Nullspace posture rate (1/s).")
+    position_gain_per_s: float = Field(10.0, gt=0, le=20, description="P gain on the IK solution (1/s).")
+    accel_ff_filter: float = Field(0.05, gt=0, le=1, description="Low-pass gain of the qdd feed-forward.")
+    singularity_slowdown_cond: float = Field(17.0, gt=1)
+    singularity_halt_cond: float = Field(30.0, gt=1)
+    leaving_singularity_factor: float = Field(2.0, ge=1)
+    workspace: WorkspaceConfig = WorkspaceConfig()
+
+    @model_validator(mode="after")
+    def _singularity_order(self) -> ServoConfig:
+        if self.singularity_slowdown_cond >= self.singularity_halt_cond:
+            raise ValueError("singularity_slowdown_cond must be below singularity_halt_cond")
+        return self
+
+
+class CellConfig(_Section):
+    """One robot cell: robot, simulated world and motion stack."""
+
+    name: str = Field("rizon4", pattern=r"^[A-Za-z0-9_\-]+$")
+    robot: RobotConfig = RobotConfig()
+    sim: SimConfig = SimConfig()
+    driver: ArmDriverConfig = ArmDriverConfig()
+    ik: IKConfig = IKConfig()
+    servo: ServoConfig = ServoConfig()
+
+
+def _format_errors(source: str, err: ValidationError) -> str:
+    lines = []
+    for e in err.errors():
+        field = ".".join(str(p) for p in e["loc"]) or "<root>"
+        if e["type"] == "extra_forbidden":
+            lines.append(f"{source}: {field}: unknown field")
+        else:
+            got = e.get("input")
+            lines.append(f"{source}: {field}: {e['msg']} (got {got!r})")
+    return "\n".join(lines)
+
+
+def parse_config(data: dict[str, Any] | None, model: type[BaseModel] = CellConfig,
+                 source: str = "<dict>") -> Any:
+    """Validate a mapping into a typed config; errors name the source and the field."""
+    try:
+        return model.model_validate(data or {})
+    except ValidationError as err:
+        raise ConfigError(_format_errors(source, err)) from None
+
+
+def load_config(path: str | Path | None = None, model: type[BaseModel] = CellConfig) -> Any:
+    """Load a YAML file into a typed config (defaults when path is None)."""
+    if path is None:
+        return model()
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such config file") from None
+    except yaml.YAMLError as err:
+        raise ConfigError(f"{path}: not valid YAML: {err}") from None
+    if data is not None and not isinstance(data, dict):
+        raise ConfigError(f"{path}: top level must be a mapping, got {type(data).__name__}")
+    return parse_config(data, model, str(path))

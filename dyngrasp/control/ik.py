@@ -1,0 +1,138 @@
+"""Damped least-squares IK of the TCP with adaptive damping, a posture nullspace and joint limits."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from dyngrasp.config import IKConfig
+from dyngrasp.exceptions import IKError
+from robots.model import RobotModel
+
+
+@dataclass(frozen=True)
+class IKResult:
+    """Joint solution and its TCP error (position m, rotation rad) in the base frame."""
+
+    q: np.ndarray
+    converged: bool
+    position_error_m: float
+    rotation_error_rad: float
+    iterations: int
+
+
+def pose_error(base_T_tcp: np.ndarray, base_T_target: np.ndarray) -> np.ndarray:
+    """6-vector (linear m; angular rad) that moves the TCP onto the target, in the base frame."""
+    err = np.empty(6)
+    err[:3] = base_T_target[:3, 3] - base_T_tcp[:3, 3]
+    err[3:] = pin.log3(base_T_target[:3, :3] @ base_T_tcp[:3, :3].T)
+    return err
+
+
+@dataclass(frozen=True)
+class Linearization:
+    """Kinematics at one q: base_T_tcp, 6x7 Jacobian (base frame), its damped pseudo-inverse,
+    and the Jacobian condition number."""
+
+    base_T_tcp: np.ndarray
+    J: np.ndarray
+    J_pinv: np.ndarray
+    cond: float
+
+
+class DifferentialIK:
+    """One DLS step at a time on a RobotModel; `solve` iterates to convergence.
+
+    Damping grows as the manipulability sqrt(det(J J^T)) falls below its threshold
+    (Nakamura-Hanafusa), the nullspace pulls toward a posture, and every step is clamped
+    inside the joint limits shrunk by a margin.
+    """
+
+    def __init__(self, robot: RobotModel, cfg: IKConfig | None = None,
+                 posture: np.ndarray | None = None):
+        self.robot = robot
+        self.cfg = cfg or IKConfig()
+        self.posture = robot.q_ready.copy() if posture is None else np.asarray(posture, float)
+        self.q_lo = robot.q_min + self.cfg.joint_margin_rad
+        self.q_hi = robot.q_max - self.cfg.joint_margin_rad
+        self._eye6 = np.eye(6)
+        self._eye7 = np.eye(robot.nq)
+
+    def damping(self, manipulability: float) -> float:
+        """lambda^2 for a manipulability sqrt(det(J J^T))."""
+        w0 = self.cfg.manipulability_threshold
+        if manipulability >= w0:
+            return self.cfg.damping_min
+        return self.cfg.damping_min + self.cfg.damping_max * (1.0 - manipulability / w0) ** 2
+
+    def linearize(self, q: np.ndarray) -> Linearization:
+        """TCP pose, Jacobian, damped pseudo-inverse and conditioning at q."""
+        base_T_tcp, J = self.robot.fk_and_jacobian(q)
+        JJt = J @ J.T
+        eig = np.linalg.eigvalsh(JJt)
+        lam_min = float(eig[0])
+        if lam_min > 0.0:
+            manip = math.sqrt(float(eig.prod()))
+            cond = math.sqrt(float(eig[-1]) / lam_min)
+        else:
+            manip, cond = 0.0, math.inf
+        J_pinv = J.T @ np.linalg.inv(JJt + self.damping(manip) * self._eye6)
+        return Linearization(base_T_tcp, J, J_pinv, cond)
+
+    def nullspace_step(self, q: np.ndarray, lin: Linearization, gain: float) -> np.ndarray:
+        """Joint step toward the posture that leaves the TCP still (to first order)."""
+        return (self._eye7 - lin.J_pinv @ lin.J) @ (gain * (self.posture - q))
+
+    def step(self, q: np.ndarray, base_T_target: np.ndarray, posture_gain: float | None = None
+             ) -> tuple[np.ndarray, np.ndarray, Linearization]:
+        """One damped step toward the target: (new q, error before the step, linearization at q).
+
+        posture_gain is the fraction of the posture error removed per step (config default).
+        """
+        lin = self.linearize(q)
+        err = pose_error(lin.base_T_tcp, base_T_target)
+        gain = self.cfg.posture_gain if posture_gain is None else posture_gain
+        dq = lin.J_pinv @ err + self.nullspace_step(q, lin, gain)
+        peak = abs(dq).max()
+        if peak > self.cfg.max_step_rad:
+            dq *= self.cfg.max_step_rad / peak
+        return np.minimum(np.maximum(q + dq, self.q_lo), self.q_hi), err, lin
+
+    def solve(self, base_T_target: np.ndarray, q0: np.ndarray,
+              max_iterations: int | None = None) -> IKResult:
+        """Iterate DLS steps from q0 until the TCP error is within tolerance."""
+        base_T_target = np.asarray(base_T_target, dtype=float)
+        if base_T_target.shape != (4, 4) or not np.all(np.isfinite(base_T_target)):
+            raise IKError("IK target must be a finite 4x4 transform (base_T_target)")
+        q = np.clip(np.asarray(q0, dtype=float), self.q_lo, self.q_hi)
+        iters = max_iterations or self.cfg.max_iterations
+        gain = self.cfg.posture_gain
+        for i in range(iters):
+            # The damped nullspace is not exact: the posture pull would fight the last
+            # millimetres, so it only acts while the TCP is still far from the target.
+            q_next, err, _ = self.step(q, base_T_target, gain)
+            pos, rot = float(np.linalg.norm(err[:3])), float(np.linalg.norm(err[3:]))
+            if pos <= self.cfg.tolerance_m and rot <= self.cfg.tolerance_rad:
+                return IKResult(q, True, pos, rot, i)
+            if pos < 0.01 and rot < 0.1:
+                gain = 0.0
+            q = q_next
+        err = pose_error(self.robot.base_T_tcp(q), base_T_target)
+        pos, rot = float(np.linalg.norm(err[:3])), float(np.linalg.norm(err[3:]))
+        ok = pos <= self.cfg.tolerance_m and rot <= self.cfg.tolerance_rad
+        return IKResult(q, ok, pos, rot, iters)
+
+    def solve_with_restarts(self, base_T_target: np.ndarray, q0: np.ndarray,
+                            rng: np.random.Generator, restarts: int = 10) -> IKResult:
+        """solve() from q0, then from random seeds until one converges."""
+        best = self.solve(base_T_target, q0)
+        for _ in range(restarts):
+            if best.converged:
+                break
+            res = self.solve(base_T_target, self.robot.random_configuration(rng, 0.2))
+            if res.position_error_m < best.position_error_m or res.converged:
+                best = res
+        return best

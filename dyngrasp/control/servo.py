@@ -1,0 +1,215 @@
+"""The servo loop: Cartesian TCP targets -> IK -> Ruckig -> safe joint commands, one tick at a time."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from ruckig import (ControlInterface, InputParameter, OutputParameter, Result, Ruckig, RuckigError,
+                    Synchronization)
+
+from dyngrasp.config import IKConfig, ServoConfig
+from dyngrasp.control.ik import DifferentialIK
+from dyngrasp.control.safety import ServoStatus, WorkspaceBox, scale_uniformly, singularity_scale
+from dyngrasp.exceptions import InvalidTargetError
+from dyngrasp.geometry import is_finite_T
+from robots.model import RobotModel
+
+
+@dataclass(frozen=True)
+class CartesianTarget:
+    """TCP target in the base frame, with its twist (linear m/s; angular rad/s, base frame)."""
+
+    base_T_tcp: np.ndarray
+    twist: np.ndarray
+    stamp_s: float
+
+
+@dataclass(frozen=True)
+class JointCommand:
+    """What the servo sends to the robot on one tick (rad, rad/s, rad/s^2)."""
+
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    status: ServoStatus
+
+
+class Servo:
+    """Follows a moving TCP target smoothly within joint position/velocity/acceleration/jerk limits.
+
+    Each tick: extrapolate the target to now with its twist, clamp it into the workspace, take
+    IK steps warm-started from the last solution, and steer the commanded joint state toward
+    that solution with a velocity reference = feed-forward (J^+ twist) + P gain x error. Ruckig's
+    velocity interface turns the reference into a jerk-limited command. (Replanning a
+    time-optimal position trajectory every tick chatters on a moving target; this does not.)
+    The commanded state is fed back; measured state only seeds `reset`.
+    """
+
+    def __init__(self, robot: RobotModel, cfg: ServoConfig | None = None,
+                 ik_cfg: IKConfig | None = None):
+        self.robot = robot
+        self.cfg = cfg or ServoConfig()
+        self.dt_s = 1.0 / self.cfg.rate_hz
+        self.ik = DifferentialIK(robot, ik_cfg)
+        n = robot.nq
+        self.v_max = robot.v_max * self.cfg.velocity_scale
+        self.a_max = np.asarray(self.cfg.max_acceleration, dtype=float)
+        self._a_ff_max = 0.5 * self.a_max
+        self.workspace = WorkspaceBox(self.cfg.workspace)
+        self._otg = Ruckig(n, self.dt_s)
+        self._inp = InputParameter(n)
+        self._out = OutputParameter(n)
+        self._inp.control_interface = ControlInterface.Velocity
+        self._inp.synchronization = Synchronization.No
+        self._inp.max_acceleration = self.a_max
+        self._inp.max_jerk = np.asarray(self.cfg.max_jerk, dtype=float)
+        self._zeros = np.zeros(n)
+        self._posture_gain_per_step = (self.cfg.posture_gain_per_s * self.dt_s
+                                       / self.cfg.ik_iterations_per_tick)
+        self.limit_violations = 0
+        self.reset(robot.q_ready)
+
+    # --- inputs -------------------------------------------------------------------------------
+
+    def reset(self, q: np.ndarray, qd: np.ndarray | None = None) -> None:
+        """(Re)start from the measured joint state; forgets the target."""
+        self.q = np.asarray(q, dtype=float).copy()
+        self.qd = self._zeros.copy() if qd is None else np.asarray(qd, dtype=float).copy()
+        self.qdd = self._zeros.copy()
+        self.q_ik = np.clip(self.q, self.ik.q_lo, self.ik.q_hi)
+        self._target: CartesianTarget | None = None
+        self._cond_prev = 1.0
+        self._qd_ff_prev: np.ndarray | None = None
+        self._qdd_ff = self._zeros.copy()
+
+    def set_target(self, base_T_tcp: np.ndarray, stamp_s: float,
+                   twist: np.ndarray | None = None) -> None:
+        """Servo toward a TCP pose (base frame). A non-finite target is refused and the arm holds."""
+        base_T_tcp = np.asarray(base_T_tcp, dtype=float)
+        twist = self._zeros[:6].copy() if twist is None else np.asarray(twist, dtype=float)
+        if (not is_finite_T(base_T_tcp) or twist.shape != (6,) or not np.isfinite(twist).all()
+                or not np.isfinite(stamp_s)):
+            self._target = None
+            raise InvalidTargetError(
+                "servo target refused: base_T_tcp must be a finite rigid 4x4 transform and the "
+                "twist a finite 6-vector; the arm holds until a valid target arrives")
+        self._target = CartesianTarget(base_T_tcp.copy(), twist.copy(), float(stamp_s))
+
+    def hold(self) -> None:
+        """Drop the target: decelerate and hold position."""
+        self._target = None
+
+    @property
+    def target(self) -> CartesianTarget | None:
+        return self._target
+
+    # --- the tick -----------------------------------------------------------------------------
+
+    def tick(self, now_s: float) -> JointCommand:
+        """One servo cycle at time now_s (s); returns the joint command for the next dt."""
+        tgt = self._target
+        if tgt is None:
+            return self._decelerate(ServoStatus.NO_TARGET)
+        age = now_s - tgt.stamp_s
+        if age > self.cfg.stale_timeout_s:
+            return self._decelerate(ServoStatus.STALE_TARGET)
+
+        status = ServoStatus.NO_WARNING
+        base_T_goal = tgt.base_T_tcp.copy()
+        twist = tgt.twist.copy()
+        if age > 0.0:
+            base_T_goal[:3, 3] += twist[:3] * age
+            base_T_goal[:3, :3] = pin.exp3(twist[3:] * age) @ base_T_goal[:3, :3]
+        base_T_goal[:3, 3], clamped = self.workspace.clamp(base_T_goal[:3, 3])
+        if clamped.any():
+            twist[:3][clamped] = 0.0
+            status = ServoStatus.WORKSPACE_CLAMP
+
+        q_ik = self.q_ik
+        for _ in range(self.cfg.ik_iterations_per_tick):
+            q_ik, _, lin = self.ik.step(q_ik, base_T_goal, self._posture_gain_per_step)
+        self.q_ik = q_ik
+        # The posture pull is part of how q_ik moves, so it is part of the feed-forward.
+        qd_ff = lin.J_pinv @ twist + self.ik.nullspace_step(q_ik, lin, self.cfg.posture_gain_per_s)
+
+        scale, sing_status = singularity_scale(lin.cond, self._cond_prev, self.cfg)
+        self._cond_prev = lin.cond
+        if sing_status is ServoStatus.HALT_FOR_SINGULARITY:
+            return self._decelerate(sing_status)
+        if sing_status is not ServoStatus.NO_WARNING:
+            status = sing_status
+
+        at_lo = q_ik <= self.ik.q_lo + 1e-9
+        at_hi = q_ik >= self.ik.q_hi - 1e-9
+        if at_lo.any() or at_hi.any():
+            qd_ff[(at_lo & (qd_ff < 0)) | (at_hi & (qd_ff > 0))] = 0.0
+            status = ServoStatus.JOINT_BOUND
+
+        v_max = self.v_max * max(scale, 1e-3)
+        qd_ff = scale_uniformly(qd_ff, 0.95 * v_max)
+        qdd_ff = self._acceleration_feedforward(qd_ff, moving=bool(twist.any()))
+
+        error = q_ik - self.q
+        db = self.cfg.deadband_rad
+        if abs(error).max() < db and abs(qd_ff).max() < db and abs(self.qd).max() < db:
+            return self._emit(ServoStatus.DEADBAND_HOLD, self.q, self._zeros, self._zeros)
+
+        qd_ref = scale_uniformly(qd_ff + self.cfg.position_gain_per_s * error, 0.95 * v_max)
+        return self._plan(qd_ref, qdd_ff, v_max, status)
+
+    # --- helpers ------------------------------------------------------------------------------
+
+    def _acceleration_feedforward(self, qd_ff: np.ndarray, moving: bool) -> np.ndarray:
+        """Low-passed rate of change of the velocity feed-forward (zero for a still target)."""
+        if moving and self._qd_ff_prev is not None:
+            raw = (qd_ff - self._qd_ff_prev) / self.dt_s
+            self._qdd_ff += self.cfg.accel_ff_filter * (raw - self._qdd_ff)
+        else:
+            self._qdd_ff[:] = 0.0
+        self._qd_ff_prev = qd_ff if moving else None
+        return np.minimum(np.maximum(self._qdd_ff, -self._a_ff_max), self._a_ff_max)
+
+    def _plan(self, qd_ref: np.ndarray, qdd_ref: np.ndarray, v_max: np.ndarray,
+              status: ServoStatus) -> JointCommand:
+        inp, out = self._inp, self._out
+        inp.current_position = self.q
+        inp.current_velocity = self.qd
+        inp.current_acceleration = self.qdd
+        inp.max_velocity = v_max
+        inp.target_velocity = qd_ref
+        inp.target_acceleration = qdd_ref
+        try:
+            result = self._otg.update(inp, out)
+        except RuckigError:
+            result = Result.Error
+        if result not in (Result.Working, Result.Finished):
+            if status is ServoStatus.RUCKIG_RECOVERY:
+                # Even the stop failed: freeze the commanded position rather than extrapolate.
+                return self._emit(status, self.q, self._zeros, self._zeros)
+            return self._decelerate(ServoStatus.RUCKIG_RECOVERY)
+        return self._emit(status, np.array(out.new_position), np.array(out.new_velocity),
+                          np.array(out.new_acceleration))
+
+    def _decelerate(self, status: ServoStatus) -> JointCommand:
+        """Brake to zero velocity within the acceleration/jerk limits, then hold."""
+        self._qd_ff_prev = None
+        self._qdd_ff[:] = 0.0
+        cmd = self._plan(self._zeros, self._zeros, self.v_max, status)
+        self.q_ik = np.clip(self.q, self.ik.q_lo, self.ik.q_hi)
+        return cmd
+
+    def _emit(self, status: ServoStatus, q: np.ndarray, qd: np.ndarray,
+              qdd: np.ndarray) -> JointCommand:
+        """Final guard, then remember the command: it is never beyond the hard limits."""
+        robot = self.robot
+        if ((q < robot.q_min).any() or (q > robot.q_max).any()
+                or (abs(qd) > robot.v_max * (1 + 1e-6)).any()
+                or (abs(qdd) > self.a_max * (1 + 1e-3)).any()):
+            self.limit_violations += 1
+            q = np.clip(q, robot.q_min, robot.q_max)
+            qd = np.clip(qd, -robot.v_max, robot.v_max)
+            qdd = np.clip(qdd, -self.a_max, self.a_max)
+        self.q, self.qd, self.qdd = q, qd, qdd
+        return JointCommand(q.copy(), qd.copy(), qdd.copy(), status)

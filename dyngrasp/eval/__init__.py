@@ -1,0 +1,1 @@
+"""Benchmarks and evaluation harnesses behind `dyngrasp bench ...` and `dyngrasp eval ...`."""

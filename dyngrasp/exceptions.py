@@ -1,0 +1,17 @@
+"""Exceptions raised by dyngrasp. Each message says what went wrong and what to do."""
+
+
+class DyngraspError(Exception):
+    """Base class of every dyngrasp error."""
+
+
+class ConfigError(DyngraspError):
+    """A config file or value is invalid; the message names the file and the field."""
+
+
+class InvalidTargetError(DyngraspError):
+    """A motion target was refused (non-finite or malformed); the arm keeps holding."""
+
+
+class IKError(DyngraspError):
+    """Inverse kinematics was asked something it cannot answer (bad shapes, unknown frame)."""

@@ -1,0 +1,75 @@
+"""SE(3) helpers on 4x4 homogeneous matrices. Transforms are named a_T_b (frame b in frame a)."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+
+_EYE3 = np.eye(3)
+
+
+def make_T(R: np.ndarray | None = None, t: np.ndarray | None = None) -> np.ndarray:
+    """Homogeneous 4x4 transform from a rotation matrix and a translation (m)."""
+    T = np.eye(4)
+    if R is not None:
+        T[:3, :3] = R
+    if t is not None:
+        T[:3, 3] = t
+    return T
+
+
+def inv_T(a_T_b: np.ndarray) -> np.ndarray:
+    """b_T_a from a_T_b, using the orthonormality of the rotation."""
+    R = a_T_b[:3, :3]
+    out = np.eye(4)
+    out[:3, :3] = R.T
+    out[:3, 3] = -R.T @ a_T_b[:3, 3]
+    return out
+
+
+def rot_z(yaw_rad: float) -> np.ndarray:
+    """Rotation about z by yaw (rad)."""
+    c, s = np.cos(yaw_rad), np.sin(yaw_rad)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def rot_x(angle_rad: float) -> np.ndarray:
+    """Rotation about x by angle (rad)."""
+    c, s = np.cos(angle_rad), np.sin(angle_rad)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def rotation_angle(R_a: np.ndarray, R_b: np.ndarray) -> float:
+    """Angle (rad) of the relative rotation R_a^T R_b."""
+    cos = (np.trace(R_a.T @ R_b) - 1.0) / 2.0
+    return float(np.arccos(np.clip(cos, -1.0, 1.0)))
+
+
+def rotation_log(R: np.ndarray) -> np.ndarray:
+    """Rotation vector (axis * angle, rad) of a rotation matrix."""
+    return Rotation.from_matrix(R).as_rotvec()
+
+
+def wrap_angle(angle_rad: float | np.ndarray) -> float | np.ndarray:
+    """Wrap an angle to [-pi, pi)."""
+    return (np.asarray(angle_rad) + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def top_down_R(yaw_rad: float) -> np.ndarray:
+    """Rotation of a tool whose z (approach) points straight down, turned by yaw about world z."""
+    return rot_z(yaw_rad) @ rot_x(np.pi)
+
+
+def tool_yaw(R: np.ndarray) -> float:
+    """Yaw (rad) about world z of a tool's x axis; the angle top_down_R inverts."""
+    return float(np.arctan2(R[1, 0], R[0, 0]))
+
+
+def is_finite_T(T: np.ndarray) -> bool:
+    """True for a finite 4x4 matrix with an orthonormal rotation (tolerance 1e-6)."""
+    T = np.asarray(T)
+    if T.shape != (4, 4) or not np.isfinite(T).all():
+        return False
+    R = T[:3, :3]
+    return bool(np.abs(R.T @ R - _EYE3).max() < 1e-6 and np.linalg.det(R) > 0)

@@ -1,0 +1,1 @@
+"""The MuJoCo fish tank: scene, fish behaviour, wrist camera with noise, ground truth, success."""

@@ -1,0 +1,52 @@
+"""Ground truth of the simulated tank. For evaluation, labels and `oracle` baselines only:
+nothing in the product path (perception, association, control) may read it."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from sim_fish.fish import FishSchool
+from sim_fish.scene import fish_shape
+
+
+@dataclass(frozen=True)
+class FishState:
+    """One fish in the world frame: pose (4x4), linear velocity (m/s), yaw rate (rad/s)."""
+
+    fish_id: int
+    shape: str
+    half_size: tuple[float, float, float]
+    world_T_fish: np.ndarray
+    velocity: np.ndarray
+    yaw_rate: float
+    submerged: float
+    caught: bool
+
+
+class GroundTruth:
+    """Read-only view of the fish for evaluation and oracles."""
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, school: FishSchool):
+        self._model, self._data, self._school = model, data, school
+
+    def fish(self) -> list[FishState]:
+        d, s = self._data, self._school
+        out = []
+        for i in range(s.n):
+            bid = s.body_ids[i]
+            T = np.eye(4)
+            T[:3, :3] = d.xmat[bid].reshape(3, 3)
+            T[:3, 3] = d.xpos[bid]
+            dof = s.dof_adr[i]
+            w_world = T[:3, :3] @ d.qvel[dof + 3:dof + 6]
+            out.append(FishState(i, fish_shape(i).name, fish_shape(i).half_size, T,
+                                 d.qvel[dof:dof + 3].copy(), float(w_world[2]),
+                                 float(s.submerged[i]), not bool(s.active[i])))
+        return out
+
+    def segmentation_geom_ids(self) -> dict[int, int]:
+        """fish id -> its body geom id (to read segmentation images)."""
+        return {i: int(g) for i, g in enumerate(self._school.geom_ids)}
