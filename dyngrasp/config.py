@@ -67,7 +67,9 @@ class RobotConfig(_Section):
 
     mjcf: str = Field("rizon4/rizon4.xml", description="Path relative to the robots package.")
     q_home: Joint7 = (0.0, -0.70, 0.0, 1.57, 0.0, 0.70, 0.0)
-    q_ready: Joint7 = (0.0, -0.25, 0.0, 1.75, 0.0, 0.50, 0.0)
+    # TCP 0.32 m above the base, over the near third of the tank: the tilted wrist camera sees
+    # most of the water from here.
+    q_ready: Joint7 = (0.071, 0.322, 0.211, 2.328, 0.074, 0.441, 0.24)
     gripper: GripperConfig = GripperConfig()
     camera: CameraConfig = CameraConfig()
     camera_noise: CameraNoiseConfig = CameraNoiseConfig()
@@ -171,12 +173,14 @@ class ServoConfig(_Section):
     velocity_scale: float = Field(0.8, gt=0, le=1.0, description="Fraction of joint velocity limits.")
     max_acceleration: Joint7 = (8.0, 8.0, 10.0, 10.0, 15.0, 15.0, 15.0)
     max_jerk: Joint7 = (200.0, 200.0, 250.0, 250.0, 400.0, 400.0, 400.0)
+    max_linear_speed_mps: float = Field(0.5, gt=0, le=2.0, description="TCP reference speed cap.")
+    max_linear_acceleration_mps2: float = Field(1.5, gt=0, le=20.0, description="TCP reference accel cap.")
+    max_angular_speed_rps: float = Field(3.0, gt=0, le=10.0, description="TCP reference turn-rate cap.")
     ik_iterations_per_tick: int = Field(1, ge=1, le=20)
     stale_timeout_s: float = Field(0.1, gt=0, description="Older targets -> decelerate and hold.")
     deadband_rad: float = Field(1e-6, ge=0)
     posture_gain_per_s: float = Field(0.5, ge=0, le=20, description="Nullspace posture rate (1/s).")
     position_gain_per_s: float = Field(10.0, gt=0, le=20, description="P gain on the IK solution (1/s).")
-    accel_ff_filter: float = Field(0.05, gt=0, le=1, description="Low-pass gain of the qdd feed-forward.")
     singularity_slowdown_cond: float = Field(17.0, gt=1)
     singularity_halt_cond: float = Field(30.0, gt=1)
     leaving_singularity_factor: float = Field(2.0, ge=1)

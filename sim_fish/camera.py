@@ -54,6 +54,9 @@ class WristCamera:
                  noise: CameraNoiseConfig, water_z: float, rng: np.random.Generator):
         self.model, self.data, self.cfg = model, data, cfg
         self.cam_id = model.camera("wrist_cam").id
+        # Rays start inside the camera's own housing: exclude the body it is mounted on (the
+        # camera sits below the gripper housing, so nothing else of that body is in view).
+        self._mount_body = int(model.cam_bodyid[self.cam_id])
         self.K = intrinsics(cfg)
         self.water_z = water_z
         self.noise = L515Noise(noise, rng)
@@ -66,6 +69,7 @@ class WristCamera:
             self._renderer = mujoco.Renderer(model, cfg.height_px, cfg.width_px)
             self._opt = mujoco.MjvOption()
             self._opt.geomgroup[WATER_GROUP] = 0
+            self._opt.sitegroup[:] = 0  # sites are markers, not surfaces
         else:
             u, v = np.meshgrid(np.arange(cfg.width_px), np.arange(cfg.height_px))
             rays = np.stack([(u - self.K[0, 2]) / self.K[0, 0], (v - self.K[1, 2]) / self.K[1, 1],
@@ -102,7 +106,7 @@ class WristCamera:
         norms = np.linalg.norm(dirs, axis=1, keepdims=True)
         unit = (dirs / norms).ravel()
         mujoco.mj_multiRay(self.model, self.data, world_T_cam[:3, 3].copy(), unit, self._groups, 1,
-                           -1, self._geomid, self._dist, self._normal, unit.size // 3,
+                           self._mount_body, self._geomid, self._dist, self._normal, unit.size // 3,
                            self.cfg.max_range_m * 2)
         hit = self._geomid >= 0
         depth = np.where(hit, self._dist / norms[:, 0], 0.0).astype(np.float32)

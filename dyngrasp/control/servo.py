@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -11,6 +12,7 @@ from ruckig import (ControlInterface, InputParameter, OutputParameter, Result, R
 
 from dyngrasp.config import IKConfig, ServoConfig
 from dyngrasp.control.ik import DifferentialIK
+from dyngrasp.control.reference import CartesianReference
 from dyngrasp.control.safety import ServoStatus, WorkspaceBox, scale_uniformly, singularity_scale
 from dyngrasp.exceptions import InvalidTargetError
 from dyngrasp.geometry import is_finite_T
@@ -39,8 +41,9 @@ class JointCommand:
 class Servo:
     """Follows a moving TCP target smoothly within joint position/velocity/acceleration/jerk limits.
 
-    Each tick: extrapolate the target to now with its twist, clamp it into the workspace, take
-    IK steps warm-started from the last solution, and steer the commanded joint state toward
+    Each tick: extrapolate the target to now with its twist, clamp it into the workspace, move a
+    Cartesian reference toward it within linear/angular speed limits, take IK steps on the
+    reference warm-started from the last solution, and steer the commanded joint state toward
     that solution with a velocity reference = feed-forward (J^+ twist) + P gain x error. Ruckig's
     velocity interface turns the reference into a jerk-limited command. (Replanning a
     time-optimal position trajectory every tick chatters on a moving target; this does not.)
@@ -58,6 +61,9 @@ class Servo:
         self.a_max = np.asarray(self.cfg.max_acceleration, dtype=float)
         self._a_ff_max = 0.5 * self.a_max
         self.workspace = WorkspaceBox(self.cfg.workspace)
+        # Where braking must have stopped a joint: halfway into the IK margin.
+        self._q_stop_lo = robot.q_min + 0.5 * self.ik.cfg.joint_margin_rad
+        self._q_stop_hi = robot.q_max - 0.5 * self.ik.cfg.joint_margin_rad
         self._otg = Ruckig(n, self.dt_s)
         self._inp = InputParameter(n)
         self._out = OutputParameter(n)
@@ -69,6 +75,9 @@ class Servo:
         self._posture_gain_per_step = (self.cfg.posture_gain_per_s * self.dt_s
                                        / self.cfg.ik_iterations_per_tick)
         self.limit_violations = 0
+        self.reference = CartesianReference(
+            robot.base_T_tcp(robot.q_ready), self.dt_s, self.cfg.max_linear_speed_mps,
+            self.cfg.max_linear_acceleration_mps2, self.cfg.max_angular_speed_rps)
         self.reset(robot.q_ready)
 
     # --- inputs -------------------------------------------------------------------------------
@@ -80,9 +89,8 @@ class Servo:
         self.qdd = self._zeros.copy()
         self.q_ik = np.clip(self.q, self.ik.q_lo, self.ik.q_hi)
         self._target: CartesianTarget | None = None
+        self.reference.reset(self.robot.base_T_tcp(self.q_ik))
         self._cond_prev = 1.0
-        self._qd_ff_prev: np.ndarray | None = None
-        self._qdd_ff = self._zeros.copy()
 
     def set_target(self, base_T_tcp: np.ndarray, stamp_s: float,
                    twist: np.ndarray | None = None) -> None:
@@ -118,18 +126,22 @@ class Servo:
 
         status = ServoStatus.NO_WARNING
         base_T_goal = tgt.base_T_tcp.copy()
-        twist = tgt.twist.copy()
         if age > 0.0:
-            base_T_goal[:3, 3] += twist[:3] * age
-            base_T_goal[:3, :3] = pin.exp3(twist[3:] * age) @ base_T_goal[:3, :3]
+            base_T_goal[:3, 3] += tgt.twist[:3] * age
+            base_T_goal[:3, :3] = pin.exp3(tgt.twist[3:] * age) @ base_T_goal[:3, :3]
         base_T_goal[:3, 3], clamped = self.workspace.clamp(base_T_goal[:3, 3])
         if clamped.any():
-            twist[:3][clamped] = 0.0
             status = ServoStatus.WORKSPACE_CLAMP
+            goal_velocity = np.zeros(3)
+        else:
+            goal_velocity = tgt.twist[:3]
+        ref = self.reference
+        ref.step(base_T_goal, goal_velocity)
+        twist = ref.twist
 
         q_ik = self.q_ik
         for _ in range(self.cfg.ik_iterations_per_tick):
-            q_ik, _, lin = self.ik.step(q_ik, base_T_goal, self._posture_gain_per_step)
+            q_ik, _, lin = self.ik.step(q_ik, ref.T, self._posture_gain_per_step)
         self.q_ik = q_ik
         # The posture pull is part of how q_ik moves, so it is part of the feed-forward.
         qd_ff = lin.J_pinv @ twist + self.ik.nullspace_step(q_ik, lin, self.cfg.posture_gain_per_s)
@@ -149,7 +161,7 @@ class Servo:
 
         v_max = self.v_max * max(scale, 1e-3)
         qd_ff = scale_uniformly(qd_ff, 0.95 * v_max)
-        qdd_ff = self._acceleration_feedforward(qd_ff, moving=bool(twist.any()))
+        qdd_ff = np.minimum(np.maximum(lin.J_pinv[:, :3] @ ref.a, -self._a_ff_max), self._a_ff_max)
 
         error = q_ik - self.q
         db = self.cfg.deadband_rad
@@ -157,19 +169,19 @@ class Servo:
             return self._emit(ServoStatus.DEADBAND_HOLD, self.q, self._zeros, self._zeros)
 
         qd_ref = scale_uniformly(qd_ff + self.cfg.position_gain_per_s * error, 0.95 * v_max)
+        qd_ref = np.minimum(np.maximum(qd_ref, -self._brake_speed(self.q - self._q_stop_lo)),
+                            self._brake_speed(self._q_stop_hi - self.q))
         return self._plan(qd_ref, qdd_ff, v_max, status)
 
     # --- helpers ------------------------------------------------------------------------------
 
-    def _acceleration_feedforward(self, qd_ff: np.ndarray, moving: bool) -> np.ndarray:
-        """Low-passed rate of change of the velocity feed-forward (zero for a still target)."""
-        if moving and self._qd_ff_prev is not None:
-            raw = (qd_ff - self._qd_ff_prev) / self.dt_s
-            self._qdd_ff += self.cfg.accel_ff_filter * (raw - self._qdd_ff)
-        else:
-            self._qdd_ff[:] = 0.0
-        self._qd_ff_prev = qd_ff if moving else None
-        return np.minimum(np.maximum(self._qdd_ff, -self._a_ff_max), self._a_ff_max)
+    def _brake_speed(self, distance: np.ndarray) -> np.ndarray:
+        """Fastest speed (rad/s) from which a joint still stops within distance (rad).
+
+        The velocity interface knows no position limits; this keeps a joint from running
+        into its hard stop. 0.5 a_max leaves room for the jerk-limited ramp.
+        """
+        return np.sqrt(np.maximum(distance, 0.0) * self.a_max)
 
     def _plan(self, qd_ref: np.ndarray, qdd_ref: np.ndarray, v_max: np.ndarray,
               status: ServoStatus) -> JointCommand:
@@ -194,10 +206,13 @@ class Servo:
 
     def _decelerate(self, status: ServoStatus) -> JointCommand:
         """Brake to zero velocity within the acceleration/jerk limits, then hold."""
-        self._qd_ff_prev = None
-        self._qdd_ff[:] = 0.0
-        cmd = self._plan(self._zeros, self._zeros, self.v_max, status)
+        if abs(self.qd).max() < 1e-9 and abs(self.qdd).max() < 1e-9:
+            # Stopped: hold exactly (Ruckig leaves ~1e-17 rad/s residuals that drift).
+            cmd = self._emit(status, self.q, self._zeros, self._zeros)
+        else:
+            cmd = self._plan(self._zeros, self._zeros, self.v_max, status)
         self.q_ik = np.clip(self.q, self.ik.q_lo, self.ik.q_hi)
+        self.reference.reset(self.robot.base_T_tcp(self.q_ik))
         return cmd
 
     def _emit(self, status: ServoStatus, q: np.ndarray, qd: np.ndarray,

@@ -82,18 +82,18 @@
                       <inertial pos="0 0 0.045" mass="0.9" diaginertia="0.0012 0.0012 0.0008"/>
                       <geom name="gripper_housing" type="box" size="0.035 0.045 0.045" pos="0 0 0.045"
                             rgba="0.2 0.2 0.22 1"/>
-                      <geom name="camera_housing" type="box" size="0.013 0.035 0.013" pos="-0.06 0 0.03"
-                            rgba="0.1 0.1 0.1 1"/>
                       <!-- Fingertips at z = 0.14; the TCP is their centre. -->
                       <site name="tcp" pos="0 0 0.14" size="0.004" rgba="1 0 0 1"/>
-                      <!-- L515-like camera 6 cm off-axis, tilted 19.4 deg to look at the point
-                           6 cm beyond the fingertips, so a target held at the pre-grasp pose
-                           (3.5 cm beyond the TCP) sits near the image centre at ~0.15 m range. -->
-                      <camera name="wrist_cam" pos="-0.06 0 0.03" fovy="55"
-                              xyaxes="0 1 0 0.94299 0 -0.33282"/>
-                      <site name="wrist_cam" pos="-0.06 0 0.03" size="0.004"
-                            xyaxes="0 1 0 -0.94299 0 0.33282"/>
-
+                      <!-- L515-like camera 7.5 cm off-axis, just below the housing so that nothing
+                           of the gripper but the pads is in view, tilted 33 deg to look at the point
+                           6 cm beyond the fingertips: a target held at the pre-grasp pose (3.5 cm
+                           beyond the TCP) sits near the image centre at ~0.14 m range. -->
+                      <geom name="camera_housing" type="box" size="0.012 0.031 0.013" pos="-0.081 0 0.079"
+                            rgba="0.1 0.1 0.1 1"/>
+                      <camera name="wrist_cam" pos="-0.075 0 0.085" fovy="55"
+                              xyaxes="0 1 0 0.83761 0 -0.54627"/>
+                      <site name="wrist_cam" pos="-0.075 0 0.085" size="0.004"
+                            xyaxes="0 1 0 -0.83761 0 0.54627"/>
                       <body name="finger_left" pos="0 0 0.0925" gravcomp="1">
                         <inertial pos="0 0.004 0.025" mass="0.05" diaginertia="1e-5 1e-5 1e-5"/>
                         <!-- q = distance of the pad's inner face from the centre: width = 2 q. -->

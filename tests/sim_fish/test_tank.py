@@ -1,0 +1,122 @@
+import numpy as np
+import pytest
+
+from dyngrasp.config import CellConfig, RobotConfig, CameraConfig, CameraNoiseConfig
+from sim_fish.camera import intrinsics
+from sim_fish.noise import back_project
+from sim_fish.scene import FISH_SHAPES
+from sim_fish.tank import FishTank
+
+
+@pytest.mark.slow
+def test_fish_stay_in_the_tank_upright_and_finite_for_ten_minutes(cfg):
+    tank = FishTank(cfg, seed=11)
+    t_cfg = cfg.sim.tank
+    lo = np.array(t_cfg.center_xy) - np.array(t_cfg.size_xy) / 2
+    hi = np.array(t_cfg.center_xy) + np.array(t_cfg.size_xy) / 2
+    speeds, visited = [], set()
+    for _ in range(600):
+        tank.step(1000)
+        for f in tank.truth.fish():
+            p = f.world_T_fish[:3, 3]
+            assert np.isfinite(f.world_T_fish).all() and np.isfinite(f.velocity).all()
+            assert np.all(p[:2] > lo) and np.all(p[:2] < hi), f"fish {f.fish_id} left the tank"
+            assert t_cfg.floor_z < p[2] < t_cfg.water_z + 0.01
+            assert f.world_T_fish[2, 2] > 0.9, f"fish {f.fish_id} is not upright"
+            speeds.append(np.linalg.norm(f.velocity[:2]))
+            visited.add((f.fish_id, int((p[0] - lo[0]) / 0.1), int((p[1] - lo[1]) / 0.1)))
+    speeds = np.array(speeds)
+    assert 0.03 < speeds.mean() < 0.2 and speeds.max() < 0.3
+    assert np.mean(speeds < 0.02) < 0.2  # they swim most of the time, but not always
+    # they explore the tank rather than stick to a wall
+    assert len({(x, y) for _, x, y in visited}) >= 0.8 * 5 * 8
+    tank.close()
+
+
+def test_school_has_three_kinds_and_identical_pairs(cfg):
+    tank = FishTank(cfg, seed=0)
+    shapes = [tank.shape_of(i) for i in range(cfg.sim.fish.count)]
+    assert len(set(shapes)) == len(FISH_SHAPES) == 3
+    assert max(shapes.count(s) for s in shapes) >= 2
+    for s in FISH_SHAPES:
+        assert 0.08 <= 2 * s.half_size[0] <= 0.12 + 1e-9
+    tank.close()
+
+
+def test_arm_holds_the_ready_pose_with_gravity_compensation(cfg):
+    tank = FishTank(cfg, seed=0)
+    q0 = tank.arm.q
+    tank.step(2000)
+    assert np.abs(tank.arm.q - q0).max() < 2e-3
+    tank.close()
+
+
+def test_gripper_closes_in_the_configured_time_and_force(cfg):
+    tank = FishTank(cfg, seed=0)
+    tank.gripper.close()
+    widths = []
+    for _ in range(400):
+        tank.step(1)
+        widths.append(tank.gripper.width)
+    t_closed = np.argmax(np.array(widths) < 0.002) * tank.dt_s
+    assert 0.25 <= t_closed <= 0.4
+    ids = tank.gripper.act_ids
+    assert np.allclose(tank.model.actuator_forcerange[ids], [[-20, 20]] * 2)
+    tank.close()
+
+
+@pytest.mark.parametrize("renderer", ["gl", "raycast"])
+def test_camera_frame_is_consistent_with_the_scene(renderer):
+    from sim_fish.camera import gl_available
+
+    if renderer == "gl" and not gl_available():
+        pytest.skip("no offscreen GL here")
+    cfg = CellConfig(robot=RobotConfig(camera=CameraConfig(renderer=renderer),
+                                       camera_noise=CameraNoiseConfig(enabled=False)))
+    tank = FishTank(cfg, seed=2)
+    frame = tank.capture()
+    assert frame.rgb.shape == (240, 320, 3) and frame.rgb.dtype == np.uint8
+    assert frame.depth.shape == (240, 320) and frame.depth.dtype == np.float32
+    np.testing.assert_allclose(frame.K, intrinsics(cfg.robot.camera))
+    # Points of the tank floor and walls, moved to the world, lie inside the tank's box.
+    pts = back_project(frame.depth, frame.K).reshape(-1, 3)
+    pts = pts[frame.depth.ravel() > 0]
+    world = pts @ frame.base_T_cam[:3, :3].T + frame.base_T_cam[:3, 3]
+    in_tank = world[world[:, 2] > cfg.sim.tank.floor_z - 0.05]
+    assert len(in_tank) > 0.3 * len(world)
+    assert in_tank[:, 2].max() < cfg.sim.tank.water_z + 0.11
+    tank.close()
+
+
+def test_gl_and_raycast_depth_agree():
+    from sim_fish.camera import gl_available
+
+    if not gl_available():
+        pytest.skip("no offscreen GL here")
+    depths = []
+    for renderer in ("gl", "raycast"):
+        cfg = CellConfig(robot=RobotConfig(camera=CameraConfig(renderer=renderer),
+                                           camera_noise=CameraNoiseConfig(enabled=False)))
+        tank = FishTank(cfg, seed=2)
+        depths.append(tank.capture().depth)
+        tank.close()
+    both = (depths[0] > 0) & (depths[1] > 0)
+    assert ((depths[0] > 0) == (depths[1] > 0)).mean() > 0.97
+    assert np.median(np.abs(depths[0][both] - depths[1][both])) < 2e-3
+
+
+def test_noise_is_seeded_and_configurable():
+    def frame(seed, enabled=True):
+        cfg = CellConfig(robot=RobotConfig(camera=CameraConfig(renderer="raycast"),
+                                           camera_noise=CameraNoiseConfig(enabled=enabled)))
+        tank = FishTank(cfg, seed=seed)
+        f = tank.capture()
+        tank.close()
+        return f.depth
+
+    a, b, clean = frame(4), frame(4), frame(4, enabled=False)
+    np.testing.assert_array_equal(a, b)
+    valid = (a > 0) & (clean > 0)
+    err = np.abs(a[valid] - clean[valid])
+    assert 0.001 < np.median(err) < 0.01  # flying pixels make the tail heavy, not the median
+    assert (a == 0).mean() > (clean == 0).mean()  # dropouts
