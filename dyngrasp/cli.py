@@ -25,6 +25,27 @@ def _bench_motion(args: argparse.Namespace) -> int:
     return 0
 
 
+def _eval_catch(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from dyngrasp.eval import catch
+    from dyngrasp.eval.reporting import emit
+
+    if args.replay:
+        result = catch.replay(Path(args.replay))
+    else:
+        cfg = catch.with_overrides(load_config(args.config), count=args.fish,
+                                   speed_scale=args.speed_scale, friction=args.friction,
+                                   perception=args.perception, tracker=args.tracker,
+                                   predictor=args.predictor)
+        out = Path(args.out) if args.out else None
+        result = catch.run_catch(cfg, args.episodes, args.seed, args.time_limit, out)
+    if not args.json:
+        result = {k: v for k, v in result.items() if k != "per_episode"}
+    emit(result, args.json, "dyngrasp eval catch")
+    return 0
+
+
 def _demo(args: argparse.Namespace) -> int:
     from dyngrasp.demo import run_demo
 
@@ -50,6 +71,29 @@ def build_parser() -> argparse.ArgumentParser:
     motion.add_argument("--track-s", type=float, default=12.0, help="simulated seconds of tracking")
     motion.add_argument("--rtf-s", type=float, default=10.0, help="simulated seconds for the RTF")
     motion.set_defaults(func=_bench_motion)
+
+    ev = sub.add_parser("eval", help="evaluation harnesses")
+    ev_sub = ev.add_subparsers(dest="eval", required=True)
+    c = ev_sub.add_parser(
+        "catch", help="the paper's fish-catching protocol in the simulated tank",
+        epilog="examples:\n  dyngrasp eval catch --episodes 5 --seed 0 --fish 8 --json\n"
+               "  dyngrasp eval catch --predictor momentum --speed-scale 1.5\n"
+               "  dyngrasp eval catch --replay runs/catch/episode_000.json",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    c.add_argument("--config", help="cell config YAML")
+    c.add_argument("--episodes", type=int, default=5)
+    c.add_argument("--seed", type=int, default=0, help="episode k uses seed + k")
+    c.add_argument("--fish", type=int, default=None, help="fish in the tank (config: 8)")
+    c.add_argument("--speed-scale", type=float, default=None)
+    c.add_argument("--friction", type=float, default=None)
+    c.add_argument("--perception", choices=["oracle", "analytic", "learned"], default=None)
+    c.add_argument("--tracker", choices=["nearest", "association"], default=None)
+    c.add_argument("--predictor", choices=["momentum", "kalman"], default=None)
+    c.add_argument("--time-limit", type=float, default=180.0, help="simulated seconds per episode")
+    c.add_argument("--out", default="runs/catch", help="where each episode's config is saved")
+    c.add_argument("--replay", help="rerun one saved episode config")
+    c.add_argument("--json", action="store_true", help="print one JSON object last")
+    c.set_defaults(func=_eval_catch)
 
     demo = sub.add_parser("demo", help="the main job: fish catching in the simulated cell",
                           epilog="example:\n  dyngrasp demo --seed 3",

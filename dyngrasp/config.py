@@ -193,6 +193,40 @@ class ServoConfig(_Section):
         return self
 
 
+class KalmanConfig(_Section):
+    """filterpy Kalman filter on grasp position and yaw."""
+
+    model: Literal["cv", "ca"] = Field("cv", description="Constant velocity or acceleration.")
+    accel_noise: float = Field(1.5, gt=0, description="Process noise (m/s^2 for cv, m/s^3 for ca).")
+    yaw_accel_noise: float = Field(6.0, gt=0, description="Process noise on yaw (rad/s^2).")
+    position_noise_m: float = Field(0.004, gt=0)
+    yaw_noise_rad: float = Field(0.06, gt=0)
+    gate_chi2: float = Field(16.3, gt=0, description="Mahalanobis^2 gate (chi2, 4 dof, 99.7%).")
+    max_gated: int = Field(3, ge=1, description="Consecutive outliers that restart the filter.")
+
+
+class ControllerConfig(_Section):
+    """Algorithm 1 (the paper's dynamic grasping loop); defaults are the paper's numbers."""
+
+    perception: Literal["oracle", "analytic", "learned"] = "oracle"
+    tracker: Literal["nearest", "association"] = "nearest"
+    predictor: Literal["momentum", "kalman"] = "kalman"
+    buffer_size: int = Field(10, ge=2, le=100, description="Selected grasps kept (paper: 10).")
+    pregrasp_distance_m: float = Field(0.035, ge=0, le=0.2, description="d_pregrasp (paper: 3.5 cm).")
+    trigger_distance_m: float = Field(0.055, gt=0, description="delta_t (paper: 5.5 cm).")
+    trigger_xy_distance_m: float = Field(0.02, gt=0, description="delta_t_xOy (paper: 2 cm).")
+    trigger_angle_deg: float = Field(20.0, gt=0, le=180, description="delta_R (paper: 20 deg).")
+    perception_latency_s: float = Field(0.1, ge=0, le=2, description="Frame capture -> grasps ready.")
+    descend_time_s: float = Field(0.1, ge=0, le=1, description="Pre-grasp -> grasp, part of the horizon.")
+    close_delay_s: float = Field(0.05, ge=0, le=1, description="Grasp entry -> close command.")
+    lift_height_m: float = Field(0.15, gt=0.05, le=0.5, description="Above the water surface.")
+    max_approach_tilt_deg: float = Field(30.0, gt=0, le=90, description="Grasps steeper are ignored.")
+    nearest_max_jump_m: float = Field(0.06, gt=0, description="nearest: farther is a lost track.")
+    empty_grasp_width_m: float = Field(0.004, ge=0, description="Closed narrower: nothing held.")
+    workspace_margin_m: float = Field(0.02, ge=0, description="Shrinks the tank for target choice.")
+    kalman: KalmanConfig = KalmanConfig()
+
+
 class CellConfig(_Section):
     """One robot cell: robot, simulated world and motion stack."""
 
@@ -202,6 +236,7 @@ class CellConfig(_Section):
     driver: ArmDriverConfig = ArmDriverConfig()
     ik: IKConfig = IKConfig()
     servo: ServoConfig = ServoConfig()
+    controller: ControllerConfig = ControllerConfig()
 
 
 def _format_errors(source: str, err: ValidationError) -> str:

@@ -1,0 +1,230 @@
+"""The paper's Algorithm 1 as an explicit state machine: READY -> TRACKING -> GRASPING ->
+LIFTING -> TRANSPORT -> READY. It sees perception results and robot state only.
+
+Each perception result runs lines 6-25 (select or associate, buffer, predict, trigger or
+pre-grasp target); `step` runs at the servo rate and returns the motion goal and gripper action.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import Enum
+from typing import Callable
+
+import numpy as np
+
+from dyngrasp.config import ControllerConfig, GripperConfig
+from dyngrasp.control.predictors import Prediction, Predictor
+from dyngrasp.control.safety import WorkspaceBox
+from dyngrasp.control.trackers import Tracker
+from dyngrasp.geometry import make_T, rotation_angle, tool_yaw, top_down_R
+from dyngrasp.perception.base import PerceptionResult
+from robots.gripper import base_T_tcp_from_grasp
+
+
+class State(Enum):
+    READY = "ready"
+    TRACKING = "tracking"
+    GRASPING = "grasping"
+    LIFTING = "lifting"
+    TRANSPORT = "transport"
+
+
+@dataclass(frozen=True)
+class Event:
+    """Something the controller did, for logs, status and the evaluation harness."""
+
+    kind: str          # track_started, lost, attempt_started, gripper_closed, missed, released
+    time_s: float
+    data: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class MotionGoal:
+    """What the servo should follow now: TCP pose and twist (base frame)."""
+
+    base_T_tcp: np.ndarray
+    twist: np.ndarray
+
+
+def pregrasp_pose(base_T_tcp_grasp: np.ndarray, distance_m: float) -> np.ndarray:
+    """Pre-grasp TCP pose: `distance_m` back along the approach, rotation kept about z only."""
+    yaw = tool_yaw(base_T_tcp_grasp[:3, :3])
+    p = base_T_tcp_grasp[:3, 3] - base_T_tcp_grasp[:3, 2] * distance_m
+    return make_T(top_down_R(yaw), p)
+
+
+def trigger_reached(base_T_tcp_pred: np.ndarray, base_T_tcp_now: np.ndarray,
+                    cfg: ControllerConfig) -> bool:
+    """Line 18: dt < delta_t, dxy < delta_t_xOy and dR < delta_R between prediction and TCP."""
+    d = base_T_tcp_pred[:3, 3] - base_T_tcp_now[:3, 3]
+    return bool(np.linalg.norm(d) < cfg.trigger_distance_m
+                and np.linalg.norm(d[:2]) < cfg.trigger_xy_distance_m
+                and rotation_angle(base_T_tcp_pred[:3, :3], base_T_tcp_now[:3, :3])
+                < np.radians(cfg.trigger_angle_deg))
+
+
+class DynamicGraspController:
+    """Algorithm 1. Call `on_perception` per perception result and `step` per servo tick."""
+
+    def __init__(self, cfg: ControllerConfig, gripper: GripperConfig, tracker: Tracker,
+                 predictor: Predictor, target_region: WorkspaceBox, base_T_ready: np.ndarray,
+                 base_T_drop: np.ndarray, water_z: float,
+                 on_event: Callable[[Event], None] | None = None):
+        self.cfg, self.gripper_cfg = cfg, gripper
+        self.tracker, self.predictor = tracker, predictor
+        self.region, self.water_z = target_region, water_z
+        self.base_T_ready, self.base_T_drop = base_T_ready, base_T_drop
+        self.on_event = on_event or (lambda e: None)
+        self.horizon_s = gripper.closing_time_s + cfg.descend_time_s
+        self.state = State.READY
+        self.goal = MotionGoal(base_T_ready.copy(), np.zeros(6))
+        self.gripper_action: str | None = "open"
+        self._reset_track()
+        self._state_since = 0.0
+        self._closing = self._releasing = False
+        self._close_started_s = self._release_started_s = 0.0
+
+    # --- bookkeeping --------------------------------------------------------------------------
+
+    def _reset_track(self) -> None:
+        """Lines 1-2: empty buffer, no previous grasp."""
+        self.tracker.reset()
+        self.predictor.reset()
+        self.target: np.ndarray | None = None     # last selected grasp, base frame
+        self.target_depth = 0.02
+        self.prediction: Prediction | None = None
+        self.track_started_s: float | None = None
+
+    def _enter(self, state: State, now_s: float) -> None:
+        self.state = state
+        self._state_since = now_s
+
+    def _emit(self, kind: str, now_s: float, **data) -> None:
+        self.on_event(Event(kind, now_s, data))
+
+    def _go_ready(self, now_s: float, reason: str) -> None:
+        if self.state is State.TRACKING:
+            self._emit("lost", now_s, reason=reason)
+        self._reset_track()
+        self._enter(State.READY, now_s)
+        self.goal = MotionGoal(self.base_T_ready.copy(), np.zeros(6))
+
+    # --- perception (lines 6-25) ------------------------------------------------------------
+
+    def _usable(self, result: PerceptionResult):
+        """Grasps in the base frame that lie in the target region and approach from above."""
+        g = result.grasps_in_base()
+        if len(g) == 0:
+            return g, result.features
+        approach_z = g.rotation_matrices[:, 2, 0]
+        ok = approach_z <= -np.cos(np.radians(self.cfg.max_approach_tilt_deg))
+        ok &= np.array([self.region.contains(t) for t in g.translations])
+        return g[ok], result.features[ok]
+
+    def on_perception(self, result: PerceptionResult, now_s: float,
+                      base_T_tcp_now: np.ndarray) -> None:
+        if self.state not in (State.READY, State.TRACKING, State.GRASPING):
+            return
+        grasps, features = self._usable(result)
+        stamp_s = result.stamp_ns * 1e-9
+        if self.state is State.GRASPING:
+            # Keep refining the grasp target while the fingers close, if the track holds.
+            idx = self.tracker.select(grasps, features, self.target) if len(grasps) else None
+            if idx is not None:
+                self._add(grasps, idx, stamp_s)
+                self._set_grasp_goal(now_s)
+            return
+        if len(grasps) == 0:
+            if self.state is State.TRACKING:
+                self._go_ready(now_s, "no grasps")
+            return
+        if self.target is None:
+            idx = int(np.argmax(grasps.scores))          # line 12: best grasp, first frame
+            self.track_started_s = stamp_s
+            self._emit("track_started", now_s, stamp_s=stamp_s)
+            self._enter(State.TRACKING, now_s)
+        else:
+            idx = self.tracker.select(grasps, features, self.target)  # line 14
+            if idx is None:
+                self._go_ready(now_s, "association lost")
+                return
+        self._add(grasps, idx, stamp_s)
+        base_T_tcp_pred = self._predicted_tcp(now_s + self.horizon_s)
+        if trigger_reached(base_T_tcp_pred, base_T_tcp_now, self.cfg):  # line 18
+            self._enter(State.GRASPING, now_s)
+            self._emit("attempt_started", now_s, track_started_s=self.track_started_s,
+                       base_T_tcp_pred=base_T_tcp_pred)
+            self._set_grasp_goal(now_s)
+        else:
+            goal = pregrasp_pose(base_T_tcp_pred, self.cfg.pregrasp_distance_m)  # line 24
+            self.goal = MotionGoal(goal, self._prediction_twist())
+
+    def _add(self, grasps, idx: int, stamp_s: float) -> None:
+        """Line 16: buffer the selected grasp (the predictor owns the buffer)."""
+        self.target = grasps.poses()[idx]
+        self.target_depth = float(grasps.depths[idx])
+        yaw = tool_yaw(base_T_tcp_from_grasp(self.target, self.target_depth)[:3, :3])
+        self.predictor.update(stamp_s, self.target[:3, 3], yaw)
+
+    def _predicted_tcp(self, at_s: float) -> np.ndarray:
+        self.prediction = pred = self.predictor.predict(at_s)
+        grasp = self.target.copy()
+        grasp[:3, 3] = pred.position
+        tcp = base_T_tcp_from_grasp(grasp, self.target_depth)
+        # Keep the grasp's tilt, turn it to the predicted yaw.
+        tcp_yaw = tool_yaw(tcp[:3, :3])
+        c, s = np.cos(pred.yaw - tcp_yaw), np.sin(pred.yaw - tcp_yaw)
+        Rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        tcp[:3, :3] = Rz @ tcp[:3, :3]
+        return tcp
+
+    def _prediction_twist(self) -> np.ndarray:
+        p = self.prediction
+        return np.array([*p.velocity, 0.0, 0.0, p.yaw_rate])
+
+    def _set_grasp_goal(self, now_s: float) -> None:
+        remaining = max(self.gripper_cfg.closing_time_s - (now_s - self._state_since), 0.0)
+        self.goal = MotionGoal(self._predicted_tcp(now_s + remaining + 0.5 * self.cfg.descend_time_s),
+                               self._prediction_twist())
+
+    # --- servo-rate step ---------------------------------------------------------------------
+
+    def step(self, now_s: float, base_T_tcp_now: np.ndarray, gripper_width_m: float) -> MotionGoal:
+        """Advance timed transitions; returns the goal the servo follows now."""
+        cfg, since = self.cfg, now_s - self._state_since
+        self.gripper_action = None
+        if self.state is State.GRASPING:
+            if since >= cfg.close_delay_s and not self._closing:
+                self._closing = True
+                self.gripper_action = "close"
+                self._close_started_s = now_s
+            if self._closing and \
+                    now_s - self._close_started_s >= self.gripper_cfg.closing_time_s + 0.1:
+                self._closing = False
+                self._emit("gripper_closed", now_s, width_m=gripper_width_m,
+                           track_started_s=self.track_started_s,
+                           close_started_s=self._close_started_s)
+                self._enter(State.LIFTING, now_s)
+                lift = base_T_tcp_now.copy()
+                lift[2, 3] = self.water_z + cfg.lift_height_m
+                self.goal = MotionGoal(lift, np.zeros(6))
+        elif self.state is State.LIFTING:
+            if gripper_width_m < cfg.empty_grasp_width_m:
+                self._emit("missed", now_s, width_m=gripper_width_m)
+                self.gripper_action = "open"
+                self._go_ready(now_s, "missed")
+            elif base_T_tcp_now[2, 3] > self.goal.base_T_tcp[2, 3] - 0.01 or since > 2.0:
+                self._enter(State.TRANSPORT, now_s)
+                self.goal = MotionGoal(self.base_T_drop.copy(), np.zeros(6))
+        elif self.state is State.TRANSPORT:
+            near = np.linalg.norm(base_T_tcp_now[:3, 3] - self.base_T_drop[:3, 3]) < 0.03
+            if (near or since > 4.0) and not self._releasing:
+                self._releasing = True
+                self.gripper_action = "open"
+                self._release_started_s = now_s
+            if self._releasing and now_s - self._release_started_s > 0.4:
+                self._releasing = False
+                self._emit("released", now_s)
+                self._go_ready(now_s, "released")
+        return self.goal

@@ -1,0 +1,156 @@
+"""Grasp predictors: where the tracked grasp will be, from the buffer of selected grasps.
+
+A grasp is tracked as its position (m, base frame) and the yaw (rad) of its closing axis; the
+gripper is symmetric, so yaw is unwrapped modulo pi.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+from filterpy.common import Q_discrete_white_noise
+from filterpy.kalman import KalmanFilter
+
+from dyngrasp.config import KalmanConfig
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """Predicted grasp position (m), yaw (rad) and their rates, base frame."""
+
+    position: np.ndarray
+    yaw: float
+    velocity: np.ndarray
+    yaw_rate: float
+
+
+def unwrap_half_turn(yaw: float, reference: float) -> float:
+    """The yaw + k*pi closest to reference (a parallel gripper is symmetric under pi)."""
+    return reference + float((yaw - reference + np.pi / 2) % np.pi - np.pi / 2)
+
+
+class Predictor(Protocol):
+    name: str
+
+    def reset(self) -> None: ...
+
+    def update(self, stamp_s: float, position: np.ndarray, yaw: float) -> bool:
+        """Add an observation; False when it was rejected as an outlier."""
+
+    def predict(self, at_s: float) -> Prediction: ...
+
+
+class MomentumPredictor:
+    """The paper's predictor: last grasp + the mean motion over the buffer."""
+
+    name = "momentum"
+
+    def __init__(self, buffer_size: int = 10):
+        self.buffer: deque[tuple[float, np.ndarray, float]] = deque(maxlen=buffer_size)
+
+    def reset(self) -> None:
+        self.buffer.clear()
+
+    def update(self, stamp_s: float, position: np.ndarray, yaw: float) -> bool:
+        if self.buffer:
+            yaw = unwrap_half_turn(yaw, self.buffer[-1][2])
+        self.buffer.append((stamp_s, np.asarray(position, dtype=float).copy(), yaw))
+        return True
+
+    def predict(self, at_s: float) -> Prediction:
+        t1, p1, y1 = self.buffer[-1]
+        if len(self.buffer) < 2:
+            return Prediction(p1.copy(), y1, np.zeros(3), 0.0)
+        t0, p0, y0 = self.buffer[0]
+        span = max(t1 - t0, 1e-6)
+        v, w = (p1 - p0) / span, (y1 - y0) / span
+        dt = at_s - t1
+        return Prediction(p1 + v * dt, y1 + w * dt, v, w)
+
+
+class KalmanPredictor:
+    """filterpy Kalman filter on (x, y, z, yaw): constant velocity or acceleration, variable
+    frame intervals, Mahalanobis gating of outliers (a restart after `max_gated` in a row)."""
+
+    name = "kalman"
+
+    def __init__(self, cfg: KalmanConfig | None = None):
+        self.cfg = cfg or KalmanConfig()
+        self.order = 2 if self.cfg.model == "cv" else 3
+        self.kf: KalmanFilter | None = None
+        self.stamp_s = 0.0
+        self.gated_in_a_row = 0
+        self.rejected = 0
+
+    def reset(self) -> None:
+        self.kf = None
+        self.gated_in_a_row = 0
+
+    def _start(self, stamp_s: float, z: np.ndarray) -> None:
+        n = 4 * self.order
+        kf = KalmanFilter(dim_x=n, dim_z=4)
+        kf.x = np.zeros(n)
+        kf.x[:4] = z
+        kf.H = np.zeros((4, n))
+        kf.H[:, :4] = np.eye(4)
+        r = np.array([self.cfg.position_noise_m] * 3 + [self.cfg.yaw_noise_rad]) ** 2
+        kf.R = np.diag(r)
+        kf.P = np.diag(np.concatenate([r, np.full(4 * (self.order - 1), 0.3 ** 2)]))
+        self.kf, self.stamp_s = kf, stamp_s
+
+    def _transition(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """F and Q for a step of dt seconds (state ordered [p, v(, a)] blocks of 4)."""
+        k = self.order
+        F = np.eye(4 * k)
+        F[:4, 4:8] = dt * np.eye(4)
+        if k == 3:
+            F[:4, 8:12] = 0.5 * dt * dt * np.eye(4)
+            F[4:8, 8:12] = dt * np.eye(4)
+        noise = np.array([self.cfg.accel_noise] * 3 + [self.cfg.yaw_accel_noise]) ** 2
+        Q = np.zeros((4 * k, 4 * k))
+        for axis in range(4):
+            q = Q_discrete_white_noise(dim=k, dt=max(dt, 1e-6), var=noise[axis])
+            idx = [axis + 4 * j for j in range(k)]
+            Q[np.ix_(idx, idx)] = q
+        return F, Q
+
+    def update(self, stamp_s: float, position: np.ndarray, yaw: float) -> bool:
+        if self.kf is None:
+            self._start(stamp_s, np.append(position, yaw))
+            return True
+        kf = self.kf
+        yaw = unwrap_half_turn(yaw, float(kf.x[3]))
+        z = np.append(np.asarray(position, dtype=float), yaw)
+        F, Q = self._transition(stamp_s - self.stamp_s)
+        kf.predict(F=F, Q=Q)
+        self.stamp_s = stamp_s
+        y = z - kf.H @ kf.x
+        S = kf.H @ kf.P @ kf.H.T + kf.R
+        if float(y @ np.linalg.solve(S, y)) > self.cfg.gate_chi2:
+            self.rejected += 1
+            self.gated_in_a_row += 1
+            if self.gated_in_a_row >= self.cfg.max_gated:
+                self._start(stamp_s, z)  # the grasp really moved: trust the new evidence
+                self.gated_in_a_row = 0
+                return True
+            return False
+        self.gated_in_a_row = 0
+        kf.update(z)
+        return True
+
+    def predict(self, at_s: float) -> Prediction:
+        kf = self.kf
+        F, _ = self._transition(at_s - self.stamp_s)
+        x = F @ kf.x
+        return Prediction(x[:3].copy(), float(x[3]), x[4:7].copy(), float(x[7]))
+
+
+def make_predictor(name: str, buffer_size: int, kalman: KalmanConfig) -> Predictor:
+    if name == "momentum":
+        return MomentumPredictor(buffer_size)
+    if name == "kalman":
+        return KalmanPredictor(kalman)
+    raise ValueError(f"unknown predictor {name!r} (choose momentum or kalman)")

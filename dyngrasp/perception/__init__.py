@@ -1,0 +1,1 @@
+"""Grasp perception behind one interface (see base.py)."""
