@@ -1,0 +1,190 @@
+"""Algorithm 1 state machine on synthetic perception results (no simulator)."""
+
+import numpy as np
+import pytest
+
+from dyngrasp.config import ControllerConfig, GripperConfig, WorkspaceConfig
+from dyngrasp.control.algorithm1 import (DynamicGraspController, State, pregrasp_pose,
+                                         trigger_reached)
+from dyngrasp.control.predictors import MomentumPredictor
+from dyngrasp.control.safety import WorkspaceBox
+from dyngrasp.control.trackers import NearestTracker
+from dyngrasp.geometry import make_T, rot_x, rot_z, rotation_angle, tool_yaw, top_down_R
+from dyngrasp.grasp import GraspGroup
+from dyngrasp.perception.base import PerceptionResult
+from robots.gripper import base_T_tcp_from_grasp
+
+DEPTH = 0.02
+
+
+def top_down_grasp(p, yaw: float = 0.0) -> np.ndarray:
+    """Grasp frame (x approach down, y closing at `yaw`) at p, base frame."""
+    approach = np.array([0.0, 0.0, -1.0])
+    side = np.array([-np.sin(yaw), np.cos(yaw), 0.0])
+    return make_T(np.column_stack([approach, side, np.cross(approach, side)]), p)
+
+
+def result(points, stamp_s: float, scores=None, yaw: float = 0.0) -> PerceptionResult:
+    """Grasps given directly in the base frame (camera at the base origin)."""
+    points = np.atleast_2d(points)
+    poses = np.array([top_down_grasp(p, yaw) for p in points])
+    scores = np.full(len(points), 0.5) if scores is None else scores
+    g = GraspGroup.from_poses(poses, scores, 0.04, DEPTH) if len(points) else GraspGroup()
+    return PerceptionResult(g, np.zeros((len(g), 3)), int(stamp_s * 1e9), np.eye(4))
+
+
+def empty(stamp_s: float) -> PerceptionResult:
+    return PerceptionResult(GraspGroup(), np.zeros((0, 3)), int(stamp_s * 1e9), np.eye(4))
+
+
+READY_TCP = make_T(top_down_R(0.0), [0.4, 0.0, 0.2])
+FAR_TCP = make_T(top_down_R(0.0), [0.4, 0.3, 0.2])
+
+
+@pytest.fixture
+def ctrl():
+    events = []
+    region = WorkspaceBox(WorkspaceConfig(min_xyz=(0.2, -0.3, -0.4), max_xyz=(0.7, 0.3, -0.1)))
+    c = DynamicGraspController(ControllerConfig(), GripperConfig(), NearestTracker(0.06),
+                               MomentumPredictor(10), region, READY_TCP,
+                               make_T(top_down_R(0.0), [0.0, -0.5, 0.1]), -0.15,
+                               on_event=events.append)
+    c.events = events
+    return c
+
+
+def kinds(ctrl):
+    return [e.kind for e in ctrl.events]
+
+
+def test_pregrasp_is_back_along_approach_and_keeps_only_yaw():
+    tilted = make_T(rot_z(0.7) @ rot_x(np.pi + 0.3), [0.5, 0.1, -0.2])
+    pre = pregrasp_pose(tilted, 0.035)
+    assert np.allclose(pre[:3, 3], tilted[:3, 3] - 0.035 * tilted[:3, 2])
+    assert np.allclose(pre[:3, 2], [0.0, 0.0, -1.0])          # rotation about z only
+    assert tool_yaw(pre[:3, :3]) == pytest.approx(tool_yaw(tilted[:3, :3]))
+
+
+def test_trigger_thresholds_are_the_papers():
+    cfg = ControllerConfig()
+    base = make_T(top_down_R(0.0), [0.5, 0.0, -0.2])
+
+    def moved(dp, yaw=0.0):
+        return make_T(top_down_R(yaw), base[:3, 3] + dp)
+
+    assert trigger_reached(moved([0.0, 0.0, 0.054]), base, cfg)            # dt < 5.5 cm
+    assert not trigger_reached(moved([0.0, 0.0, 0.056]), base, cfg)
+    assert trigger_reached(moved([0.019, 0.0, 0.0]), base, cfg)             # dxy < 2 cm
+    assert not trigger_reached(moved([0.015, 0.015, 0.0]), base, cfg)
+    assert trigger_reached(moved([0, 0, 0], np.radians(19)), base, cfg)     # dR < 20 deg
+    assert not trigger_reached(moved([0, 0, 0], np.radians(21)), base, cfg)
+
+
+def test_first_frame_picks_best_grasp_inside_region_and_tracks(ctrl):
+    pts = [[0.4, 0.0, -0.2], [0.5, 0.1, -0.2], [0.9, 0.0, -0.2]]   # the last is outside
+    ctrl.on_perception(result(pts, 0.0, scores=np.array([0.3, 0.6, 0.99])), 0.1, FAR_TCP)
+    assert ctrl.state is State.TRACKING
+    assert np.allclose(ctrl.target[:3, 3], pts[1])
+    assert kinds(ctrl) == ["track_started"]
+    # The goal is the pre-grasp, 3.5 cm above the TCP of the grasp.
+    tcp = base_T_tcp_from_grasp(top_down_grasp(pts[1]), DEPTH)
+    assert np.allclose(ctrl.goal.base_T_tcp[:3, 3], tcp[:3, 3] + [0, 0, 0.035], atol=1e-9)
+
+
+def test_grasps_outside_region_or_too_tilted_are_ignored(ctrl):
+    ctrl.on_perception(result([[0.9, 0.0, -0.2]], 0.0), 0.1, FAR_TCP)
+    assert ctrl.state is State.READY
+    side_grasp = make_T(rot_z(0.0), [0.5, 0.0, -0.2])   # approach along +x
+    g = GraspGroup.from_poses(side_grasp[None], 0.9, 0.04, DEPTH)
+    ctrl.on_perception(PerceptionResult(g, np.zeros((1, 3)), 0, np.eye(4)), 0.1, FAR_TCP)
+    assert ctrl.state is State.READY and ctrl.target is None
+
+
+def test_lost_target_goes_ready_and_reinitialises(ctrl):
+    ctrl.on_perception(result([[0.4, 0.0, -0.2]], 0.0), 0.1, FAR_TCP)
+    ctrl.on_perception(result([[0.41, 0.0, -0.2]], 0.033), 0.13, FAR_TCP)
+    assert len(ctrl.predictor.buffer) == 2
+    ctrl.on_perception(empty(0.066), 0.16, FAR_TCP)                  # line 7-9: no grasps
+    assert ctrl.state is State.READY and ctrl.target is None
+    assert len(ctrl.predictor.buffer) == 0
+    assert np.allclose(ctrl.goal.base_T_tcp, READY_TCP)
+    # Re-initialisation: the next frame starts a new track on the best grasp.
+    ctrl.on_perception(result([[0.3, 0.1, -0.2], [0.5, -0.1, -0.2]], 0.1,
+                              scores=np.array([0.2, 0.8])), 0.2, FAR_TCP)
+    assert ctrl.state is State.TRACKING
+    assert np.allclose(ctrl.target[:3, 3], [0.5, -0.1, -0.2])
+    # A jump beyond the tracker's reach is an association loss.
+    ctrl.on_perception(result([[0.3, 0.1, -0.2]], 0.133), 0.233, FAR_TCP)
+    assert ctrl.state is State.READY
+    assert [e.data.get("reason") for e in ctrl.events if e.kind == "lost"] == \
+        ["no grasps", "association lost"]
+
+
+def test_tracking_predicts_ahead_by_momentum(ctrl):
+    v = np.array([0.1, 0.0, 0.0])
+    for k in range(10):
+        t = k / 30
+        ctrl.on_perception(result([np.array([0.4, 0.0, -0.2]) + v * t], t), t + 0.1, FAR_TCP)
+    assert ctrl.state is State.TRACKING
+    last = 9 / 30
+    horizon = 0.1 + ctrl.horizon_s                       # latency + closing + descend
+    expect = np.array([0.4, 0.0, -0.2]) + v * (last + horizon)
+    assert ctrl.prediction.position == pytest.approx(expect, abs=1e-9)
+    assert ctrl.goal.twist[:3] == pytest.approx(v)
+
+
+def run_grasp_cycle(ctrl, width_after_close: float):
+    """Trigger a grasp by putting the TCP on the grasp, then tick the timed transitions."""
+    g = [0.5, 0.0, -0.2]
+    on_grasp = base_T_tcp_from_grasp(top_down_grasp(g), DEPTH)
+    ctrl.on_perception(result([g], 0.0), 0.0, on_grasp)
+    assert ctrl.state is State.GRASPING
+    assert kinds(ctrl) == ["track_started", "attempt_started"]
+    assert np.allclose(ctrl.goal.base_T_tcp, on_grasp)   # still fish: the grasp itself
+    actions, t = [], 0.0
+    while t < 1.0 and ctrl.state is State.GRASPING:
+        ctrl.step(t, on_grasp, 0.085)
+        actions.append(ctrl.gripper_action)
+        t += 0.002
+    assert actions.count("close") == 1
+    assert ctrl.state is State.LIFTING
+    ctrl.step(t, on_grasp, width_after_close)
+    return t
+
+
+def test_full_cycle_grasp_lift_transport_release(ctrl):
+    t = run_grasp_cycle(ctrl, width_after_close=0.03)
+    assert ctrl.state is State.LIFTING
+    assert ctrl.goal.base_T_tcp[2, 3] == pytest.approx(-0.15 + 0.15)
+    ctrl.step(t, ctrl.goal.base_T_tcp, 0.03)
+    assert ctrl.state is State.TRANSPORT
+    ctrl.step(t + 0.1, ctrl.base_T_drop, 0.03)
+    assert ctrl.gripper_action == "open"
+    ctrl.step(t + 0.6, ctrl.base_T_drop, 0.085)
+    assert ctrl.state is State.READY
+    assert kinds(ctrl)[-2:] == ["gripper_closed", "released"]
+    assert np.allclose(ctrl.goal.base_T_tcp, READY_TCP)
+
+
+def test_empty_gripper_after_close_is_a_miss(ctrl):
+    run_grasp_cycle(ctrl, width_after_close=0.001)
+    assert ctrl.state is State.READY
+    assert ctrl.gripper_action == "open"
+    assert kinds(ctrl)[-2:] == ["gripper_closed", "missed"]
+    assert ctrl.target is None
+
+
+def test_perception_is_ignored_while_carrying(ctrl):
+    run_grasp_cycle(ctrl, width_after_close=0.03)
+    ctrl.on_perception(result([[0.4, 0.0, -0.2]], 2.0), 2.0, FAR_TCP)
+    assert ctrl.state is State.LIFTING
+
+
+def test_yaw_is_tracked_modulo_half_turn(ctrl):
+    # A symmetric gripper: a grasp that flips by ~pi is the same grasp, not a spin.
+    for k, yaw in enumerate([3.10, -3.12, 3.11, -3.10]):
+        t = k / 30
+        ctrl.on_perception(result([[0.4, 0.0, -0.2]], t, yaw=yaw), t + 0.1, FAR_TCP)
+    assert abs(ctrl.prediction.yaw_rate) < 1.0
+    pred_R = ctrl.goal.base_T_tcp[:3, :3]
+    assert rotation_angle(pred_R, top_down_R(tool_yaw(pred_R))) < 1e-9

@@ -1,0 +1,118 @@
+"""Predictors on synthetic grasp trajectories: constant motion, speed changes, outliers."""
+
+import numpy as np
+import pytest
+
+from dyngrasp.config import KalmanConfig
+from dyngrasp.control.predictors import (KalmanPredictor, MomentumPredictor, make_predictor,
+                                         unwrap_half_turn)
+
+DT = 1 / 30
+
+
+def trajectory(speed_fn, n: int, rng=None, noise_m: float = 0.0):
+    """(t, p, yaw) samples of a point moving along x with speed speed_fn(t), frame rate DT."""
+    x, out = 0.0, []
+    for k in range(n):
+        t = k * DT
+        x += speed_fn(t) * DT
+        p = np.array([0.4 + x, 0.1, -0.2])
+        if rng is not None:
+            p = p + rng.normal(0.0, noise_m, 3)
+        out.append((t, p, 0.2))
+    return out
+
+
+def feed(pred, samples):
+    for t, p, yaw in samples:
+        pred.update(t, p, yaw)
+
+
+@pytest.mark.parametrize("name", ["momentum", "kalman"])
+def test_constant_velocity_is_extrapolated(name):
+    pred = make_predictor(name, 10, KalmanConfig())
+    samples = trajectory(lambda t: 0.15, 40)
+    feed(pred, samples)
+    t_last, p_last, _ = samples[-1]
+    out = pred.predict(t_last + 0.5)
+    assert out.position[0] == pytest.approx(p_last[0] + 0.15 * 0.5, abs=2e-3)
+    assert out.velocity[0] == pytest.approx(0.15, abs=0.01)
+    assert out.yaw == pytest.approx(0.2, abs=1e-3)
+
+
+def test_single_sample_predicts_standing_still():
+    pred = MomentumPredictor()
+    pred.update(0.0, np.array([0.5, 0.0, -0.2]), 0.3)
+    out = pred.predict(1.0)
+    assert np.allclose(out.position, [0.5, 0.0, -0.2]) and np.allclose(out.velocity, 0.0)
+
+
+def speed_step(t):
+    """A fish that swims at 0.05 m/s and speeds up to 0.2 m/s at t = 1 s."""
+    return 0.05 if t < 1.0 else 0.2
+
+
+def test_kalman_adapts_to_a_speed_change_faster_than_momentum():
+    """Six frames (0.2 s) after the fish speeds up, predicting 0.4 s ahead: the paper's
+    momentum still averages the old speed over its buffer (its failure analysis), Kalman has
+    mostly caught up. Mean over seeded noise; at steady speed momentum is as good (see README)."""
+    truth = trajectory(speed_step, 36 + 12)
+    errors = {"momentum": [], "kalman": []}
+    for seed in range(10):
+        samples = trajectory(speed_step, 36, np.random.default_rng(seed), noise_m=0.002)
+        for name in errors:
+            pred = make_predictor(name, 10, KalmanConfig())
+            feed(pred, samples)
+            errors[name].append(abs(pred.predict(truth[-1][0]).position[0] - truth[-1][1][0]))
+    assert np.mean(errors["kalman"]) < 0.6 * np.mean(errors["momentum"])
+    assert np.mean(errors["kalman"]) < 0.012
+
+
+def test_kalman_handles_variable_frame_intervals():
+    pred = KalmanPredictor()
+    t, x = 0.0, 0.4
+    stamps = np.cumsum(np.tile([0.02, 0.05, 0.1, 0.033], 10))
+    for t in stamps:
+        pred.update(float(t), np.array([0.4 + 0.1 * t, 0.0, -0.2]), 0.0)
+    assert pred.predict(float(t) + 0.3).position[0] == pytest.approx(0.4 + 0.1 * (t + 0.3), abs=3e-3)
+
+
+def test_kalman_gates_an_outlier_then_restarts_on_persistent_jump():
+    pred = KalmanPredictor(KalmanConfig(max_gated=3))
+    samples = trajectory(lambda t: 0.1, 20)
+    feed(pred, samples)
+    t, p, _ = samples[-1]
+    jumped = p + np.array([0.0, 0.15, 0.0])   # another fish's grasp, 15 cm away
+    assert pred.update(t + DT, jumped, 0.2) is False
+    assert pred.predict(t + DT).position[1] == pytest.approx(0.1, abs=1e-3)
+    assert pred.update(t + 2 * DT, jumped, 0.2) is False
+    assert pred.update(t + 3 * DT, jumped, 0.2) is True      # evidence wins: restart there
+    assert pred.predict(t + 3 * DT).position[1] == pytest.approx(0.25, abs=1e-6)
+    assert pred.rejected == 3
+
+
+def test_constant_acceleration_model_follows_acceleration():
+    accel = lambda t: 0.05 + 0.2 * t  # noqa: E731
+    samples = trajectory(accel, 30)
+    truth = trajectory(accel, 30 + 9)
+    ca = KalmanPredictor(KalmanConfig(model="ca", accel_noise=0.5))
+    cv = KalmanPredictor(KalmanConfig(model="cv"))
+    feed(ca, samples)
+    feed(cv, samples)
+    err = {k: abs(p.predict(truth[-1][0]).position[0] - truth[-1][1][0])
+           for k, p in (("ca", ca), ("cv", cv))}
+    assert err["ca"] < err["cv"]
+
+
+@pytest.mark.parametrize("yaw,ref,expect", [(3.1, -3.1, 3.1 - np.pi - np.pi + np.pi),
+                                            (0.1, 3.0, 0.1 + np.pi), (-1.5, 1.6, -1.5 + np.pi),
+                                            (0.3, 0.2, 0.3)])
+def test_unwrap_half_turn(yaw, ref, expect):
+    out = unwrap_half_turn(yaw, ref)
+    assert abs(out - ref) <= np.pi / 2 + 1e-12
+    assert np.isclose(np.cos(2 * out), np.cos(2 * yaw)) and np.isclose(np.sin(2 * out), np.sin(2 * yaw))
+
+
+def test_unknown_predictor_is_named():
+    with pytest.raises(ValueError, match="unknown predictor 'lstm'"):
+        make_predictor("lstm", 10, KalmanConfig())

@@ -1,0 +1,31 @@
+import numpy as np
+import pytest
+
+from dyngrasp.control.trackers import NearestTracker, make_tracker
+from dyngrasp.geometry import make_T
+from dyngrasp.grasp import GraspGroup
+
+
+def group(points):
+    poses = np.array([make_T(None, p) for p in points])
+    return GraspGroup.from_poses(poses, 0.5, 0.04, 0.02)
+
+
+def test_nearest_picks_closest_within_reach():
+    tr = NearestTracker(0.06)
+    g = group([[0.5, 0.0, 0.0], [0.42, 0.01, 0.0], [0.3, 0.0, 0.0]])
+    assert tr.select(g, np.zeros((3, 2)), make_T(None, [0.4, 0.0, 0.0])) == 1
+
+
+def test_nearest_loses_track_beyond_reach_or_without_grasps():
+    tr = NearestTracker(0.06)
+    prev = make_T(None, [0.4, 0.0, 0.0])
+    assert tr.select(group([[0.5, 0.0, 0.0]]), np.zeros((1, 2)), prev) is None
+    assert tr.select(GraspGroup(), np.zeros((0, 2)), prev) is None
+
+
+def test_association_slot_says_what_to_use():
+    with pytest.raises(NotImplementedError, match="--tracker nearest"):
+        make_tracker("association", 0.06)
+    with pytest.raises(ValueError, match="unknown tracker"):
+        make_tracker("sort", 0.06)
