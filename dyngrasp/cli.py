@@ -49,7 +49,8 @@ def _eval_catch(args: argparse.Namespace) -> int:
 def _demo(args: argparse.Namespace) -> int:
     from dyngrasp.demo import run_demo
 
-    return run_demo(load_config(args.config), seed=args.seed, duration_s=args.duration)
+    return run_demo(load_config(args.config), seed=args.seed, duration_s=args.duration,
+                    fish=args.fish)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -100,7 +101,8 @@ def build_parser() -> argparse.ArgumentParser:
                           formatter_class=argparse.RawDescriptionHelpFormatter)
     demo.add_argument("--config")
     demo.add_argument("--seed", type=int, default=0)
-    demo.add_argument("--duration", type=float, default=20.0, help="simulated seconds")
+    demo.add_argument("--duration", type=float, default=60.0, help="simulated seconds at most")
+    demo.add_argument("--fish", type=int, default=3, help="fish in the tank")
     demo.set_defaults(func=_demo)
     return parser
 

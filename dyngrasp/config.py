@@ -67,9 +67,9 @@ class RobotConfig(_Section):
 
     mjcf: str = Field("rizon4/rizon4.xml", description="Path relative to the robots package.")
     q_home: Joint7 = (0.0, -0.70, 0.0, 1.57, 0.0, 0.70, 0.0)
-    # TCP 0.32 m above the base, over the near third of the tank: the tilted wrist camera sees
-    # most of the water from here.
-    q_ready: Joint7 = (0.071, 0.322, 0.211, 2.328, 0.074, 0.441, 0.24)
+    # The wrist camera 0.6 m above the water over the tank centre, looking straight down: the
+    # 70 x 55 deg view covers the whole 0.8 x 0.5 m water surface (condition number ~9).
+    q_ready: Joint7 = (0.144, -0.303, 0.035, 1.511, 0.093, -0.326, 0.185)
     gripper: GripperConfig = GripperConfig()
     camera: CameraConfig = CameraConfig()
     camera_noise: CameraNoiseConfig = CameraNoiseConfig()
@@ -222,6 +222,8 @@ class ControllerConfig(_Section):
     lift_height_m: float = Field(0.15, gt=0.05, le=0.5, description="Above the water surface.")
     max_approach_tilt_deg: float = Field(30.0, gt=0, le=90, description="Grasps steeper are ignored.")
     nearest_max_jump_m: float = Field(0.06, gt=0, description="nearest: farther is a lost track.")
+    lost_after_s: float = Field(0.3, ge=0, le=2, description=(
+        "A target unseen this long is lost (paper: 0, at once); meanwhile the prediction coasts."))
     empty_grasp_width_m: float = Field(0.004, ge=0, description="Closed narrower: nothing held.")
     workspace_margin_m: float = Field(0.02, ge=0, description="Shrinks the tank for target choice.")
     kalman: KalmanConfig = KalmanConfig()

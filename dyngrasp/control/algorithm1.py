@@ -14,7 +14,7 @@ from typing import Callable
 import numpy as np
 
 from dyngrasp.config import ControllerConfig, GripperConfig
-from dyngrasp.control.predictors import Prediction, Predictor
+from dyngrasp.control.predictors import Prediction, Predictor, unwrap_half_turn
 from dyngrasp.control.safety import WorkspaceBox
 from dyngrasp.control.trackers import Tracker
 from dyngrasp.geometry import make_T, rotation_angle, tool_yaw, top_down_R
@@ -95,6 +95,8 @@ class DynamicGraspController:
         self.target_depth = 0.02
         self.prediction: Prediction | None = None
         self.track_started_s: float | None = None
+        self.last_seen_s = 0.0
+        self._yaw_ref = 0.0
 
     def _enter(self, state: State, now_s: float) -> None:
         self.state = state
@@ -130,24 +132,28 @@ class DynamicGraspController:
         stamp_s = result.stamp_ns * 1e-9
         if self.state is State.GRASPING:
             # Keep refining the grasp target while the fingers close, if the track holds.
-            idx = self.tracker.select(grasps, features, self.target) if len(grasps) else None
+            idx = self._associate(grasps, features, stamp_s)
             if idx is not None:
                 self._add(grasps, idx, stamp_s)
                 self._set_grasp_goal(now_s)
             return
-        if len(grasps) == 0:
-            if self.state is State.TRACKING:
-                self._go_ready(now_s, "no grasps")
-            return
         if self.target is None:
+            if len(grasps) == 0:
+                return
             idx = int(np.argmax(grasps.scores))          # line 12: best grasp, first frame
+            # The gripper is symmetric under a half turn: start the track on the yaw nearer the
+            # wrist's, the predictor keeps it continuous from there.
+            self._yaw_ref = tool_yaw(base_T_tcp_now[:3, :3])
             self.track_started_s = stamp_s
             self._emit("track_started", now_s, stamp_s=stamp_s)
             self._enter(State.TRACKING, now_s)
         else:
-            idx = self.tracker.select(grasps, features, self.target)  # line 14
-            if idx is None:
-                self._go_ready(now_s, "association lost")
+            idx = self._associate(grasps, features, stamp_s)  # line 14
+            if idx is None:                              # lines 7-9, after a grace period
+                if stamp_s - self.last_seen_s > self.cfg.lost_after_s:
+                    self._go_ready(now_s, "no grasps" if len(grasps) == 0 else "association lost")
+                else:
+                    self._coast(now_s)
                 return
         self._add(grasps, idx, stamp_s)
         base_T_tcp_pred = self._predicted_tcp(now_s + self.horizon_s)
@@ -160,11 +166,30 @@ class DynamicGraspController:
             goal = pregrasp_pose(base_T_tcp_pred, self.cfg.pregrasp_distance_m)  # line 24
             self.goal = MotionGoal(goal, self._prediction_twist())
 
+    def _coast(self, now_s: float) -> None:
+        """Target briefly unseen: keep following its prediction, never trigger on it."""
+        goal = pregrasp_pose(self._predicted_tcp(now_s + self.horizon_s),
+                             self.cfg.pregrasp_distance_m)
+        self.goal = MotionGoal(goal, self._prediction_twist())
+
+    def _associate(self, grasps, features, stamp_s: float) -> int | None:
+        """The tracker's pick among this frame's grasps. It is shown the tracked grasp where
+        the predictor expects it at the frame's stamp: after a gap the last sighting is stale."""
+        if len(grasps) == 0:
+            return None
+        expected = self.target.copy()
+        expected[:3, 3] = self.predictor.predict(stamp_s).position
+        return self.tracker.select(grasps, features, expected)
+
     def _add(self, grasps, idx: int, stamp_s: float) -> None:
         """Line 16: buffer the selected grasp (the predictor owns the buffer)."""
+        first = self.target is None
         self.target = grasps.poses()[idx]
         self.target_depth = float(grasps.depths[idx])
+        self.last_seen_s = stamp_s
         yaw = tool_yaw(base_T_tcp_from_grasp(self.target, self.target_depth)[:3, :3])
+        if first:
+            yaw = unwrap_half_turn(yaw, self._yaw_ref)
         self.predictor.update(stamp_s, self.target[:3, 3], yaw)
 
     def _predicted_tcp(self, at_s: float) -> np.ndarray:

@@ -74,6 +74,19 @@ class EpisodeResult:
                 "sim_s": self.sim_s, "wall_s": self.wall_s}
 
 
+def classify_failure(a: Attempt) -> str:
+    """The cause of a failed attempt, from what ground truth saw during it (first match wins)."""
+    if a.fish != a.first_fish:
+        return "correspondence_switch"   # the track ended on another fish than it began on
+    if a.held:
+        return "slipped_away"            # both pads touched it, it still got away
+    if a.touched:
+        return "poor_grasp_pushed"       # one finger hit it and pushed it off
+    if a.unreachable:
+        return "unreachable"             # the servo clamped or halted during the grasp
+    return "prediction_behind" if a.offset_along_motion_m > 0 else "prediction_ahead"
+
+
 def make_perception(name: str, tank: FishTank):
     if name == "oracle":
         from dyngrasp.perception.oracle import OraclePerception
@@ -100,8 +113,9 @@ def drop_pose(cfg: CellConfig) -> np.ndarray:
 class CatchEpisode:
     """One episode: the cell, the controller, and the truth-side scoring."""
 
-    def __init__(self, cfg: CellConfig, seed: int, time_limit_s: float):
+    def __init__(self, cfg: CellConfig, seed: int, time_limit_s: float, narrate: bool = False):
         self.cfg, self.seed, self.time_limit_s = cfg, seed, time_limit_s
+        self.narrate = narrate
         self.tank = FishTank(cfg, seed=seed)
         self.robot = RobotModel(cfg.robot)
         self.servo = Servo(self.robot, cfg.servo, cfg.ik)
@@ -125,6 +139,10 @@ class CatchEpisode:
 
     def _on_event(self, e: Event) -> None:
         ctrl = self.controller
+        if self.narrate:
+            detail = ", ".join(f"{k}={v}" for k, v in e.data.items()
+                               if isinstance(v, (str, int)) or k == "width_m")
+            progress(f"  t={e.time_s:6.2f} s  {e.kind:<15} {detail}")
         if e.kind == "lost":
             self.result.lost_tracks += 1
             self._track_first_fish = None
@@ -141,21 +159,9 @@ class CatchEpisode:
             self._finish_attempt()
 
     def _finish_attempt(self) -> None:
-        a = self._attempt
-        self._attempt = None
-        self._track_first_fish = None
-        if a.caught:
-            return
-        if a.fish != a.first_fish:
-            a.cause = "correspondence_switch"
-        elif a.held:
-            a.cause = "slipped_away"
-        elif a.touched:
-            a.cause = "poor_grasp_pushed"
-        elif a.unreachable:
-            a.cause = "unreachable"
-        else:
-            a.cause = "prediction_behind" if a.offset_along_motion_m > 0 else "prediction_ahead"
+        a, self._attempt, self._track_first_fish = self._attempt, None, None
+        if not a.caught:
+            a.cause = classify_failure(a)
 
     def _watch_attempt(self, cmd_status: ServoStatus) -> None:
         a, tank = self._attempt, self.tank

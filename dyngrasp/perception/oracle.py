@@ -21,7 +21,10 @@ FEATURE_DIM = len(FISH_SHAPES) + 12
 
 
 class OraclePerception:
-    """One top-down grasp across the middle of each visible, uncaught fish in the water."""
+    """One top-down grasp across the middle of each visible, uncaught fish in the water.
+
+    Scores fall from 0.9 at the image centre to 0.5 at its corners, as a detector's do for
+    objects it sees whole rather than at the edge of view."""
 
     name = "oracle"
 
@@ -33,7 +36,7 @@ class OraclePerception:
         start = time.perf_counter()
         cam_T_base = inv_T(frame.base_T_cam)
         h, w = frame.depth.shape
-        poses, widths, depths, ids, feats = [], [], [], [], []
+        poses, widths, depths, ids, feats, scores = [], [], [], [], [], []
         for fish in self.truth.fish():
             if fish.caught or fish.submerged < 0.5:
                 continue
@@ -62,11 +65,13 @@ class OraclePerception:
             widths.append(2 * b + 0.01)
             depths.append(c + 0.012)
             ids.append(fish.fish_id)
+            off_centre = np.hypot((u - w / 2) / (w / 2), (v - h / 2) / (h / 2)) / np.sqrt(2)
+            scores.append(0.9 - 0.4 * off_centre)
             onehot = np.zeros(len(FISH_SHAPES))
             onehot[self._shape_index[fish.shape]] = 1.0
             feats.append(np.concatenate([onehot, R.ravel(), top]))
         if poses:
-            base = GraspGroup.from_poses(np.array(poses), 0.9, widths, depths, object_ids=ids)
+            base = GraspGroup.from_poses(np.array(poses), scores, widths, depths, object_ids=ids)
             grasps = base.transform(cam_T_base)
             features = np.array(feats)
         else:

@@ -102,22 +102,47 @@ def test_grasps_outside_region_or_too_tilted_are_ignored(ctrl):
 
 def test_lost_target_goes_ready_and_reinitialises(ctrl):
     ctrl.on_perception(result([[0.4, 0.0, -0.2]], 0.0), 0.1, FAR_TCP)
-    ctrl.on_perception(result([[0.41, 0.0, -0.2]], 0.033), 0.13, FAR_TCP)
+    ctrl.on_perception(result([[0.41, 0.0, -0.2]], 0.1), 0.2, FAR_TCP)
     assert len(ctrl.predictor.buffer) == 2
-    ctrl.on_perception(empty(0.066), 0.16, FAR_TCP)                  # line 7-9: no grasps
+    # A frame without grasps inside the grace period: the prediction coasts on.
+    ctrl.on_perception(empty(0.2), 0.3, FAR_TCP)
+    assert ctrl.state is State.TRACKING
+    assert ctrl.goal.base_T_tcp[0, 3] > 0.41                       # still moving with the fish
+    ctrl.on_perception(empty(0.5), 0.6, FAR_TCP)                   # line 7-9: unseen 0.4 s
     assert ctrl.state is State.READY and ctrl.target is None
     assert len(ctrl.predictor.buffer) == 0
     assert np.allclose(ctrl.goal.base_T_tcp, READY_TCP)
     # Re-initialisation: the next frame starts a new track on the best grasp.
-    ctrl.on_perception(result([[0.3, 0.1, -0.2], [0.5, -0.1, -0.2]], 0.1,
-                              scores=np.array([0.2, 0.8])), 0.2, FAR_TCP)
+    ctrl.on_perception(result([[0.3, 0.1, -0.2], [0.5, -0.1, -0.2]], 0.6,
+                              scores=np.array([0.2, 0.8])), 0.7, FAR_TCP)
     assert ctrl.state is State.TRACKING
     assert np.allclose(ctrl.target[:3, 3], [0.5, -0.1, -0.2])
-    # A jump beyond the tracker's reach is an association loss.
-    ctrl.on_perception(result([[0.3, 0.1, -0.2]], 0.133), 0.233, FAR_TCP)
+    # Only grasps beyond the tracker's reach, for longer than the grace: association lost.
+    for k in range(4):
+        ctrl.on_perception(result([[0.3, 0.1, -0.2]], 0.7 + 0.1 * k), 0.8 + 0.1 * k, FAR_TCP)
     assert ctrl.state is State.READY
     assert [e.data.get("reason") for e in ctrl.events if e.kind == "lost"] == \
         ["no grasps", "association lost"]
+
+
+def test_paper_mode_loses_target_on_the_first_empty_frame(ctrl):
+    ctrl.cfg = ControllerConfig(lost_after_s=0.0)
+    ctrl.on_perception(result([[0.4, 0.0, -0.2]], 0.0), 0.1, FAR_TCP)
+    ctrl.on_perception(empty(0.033), 0.133, FAR_TCP)
+    assert ctrl.state is State.READY
+
+
+def test_tracker_compares_with_the_predicted_position_after_a_gap(ctrl):
+    v = np.array([0.2, 0.0, 0.0])
+    for k in range(4):
+        t = k * 0.1
+        ctrl.on_perception(result([np.array([0.3, 0.0, -0.2]) + v * t], t), t + 0.1, FAR_TCP)
+    ctrl.on_perception(empty(0.4), 0.5, FAR_TCP)
+    # 0.2 s after the last sighting the fish is 4 cm on (and another grasp sits 3.5 cm behind
+    # the last sighting): the track continues on the fish, not on the stale neighbour.
+    ctrl.on_perception(result([[0.325, 0.0, -0.2], [0.40, 0.0, -0.2]], 0.5), 0.6, FAR_TCP)
+    assert ctrl.state is State.TRACKING
+    assert np.allclose(ctrl.target[:3, 3], [0.40, 0.0, -0.2])
 
 
 def test_tracking_predicts_ahead_by_momentum(ctrl):

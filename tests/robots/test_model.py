@@ -42,8 +42,8 @@ def test_home_and_ready_are_away_from_singularities(robot):
     for q in (robot.q_home, robot.q_ready):
         assert robot.within_limits(q, margin=0.1)
         assert np.linalg.cond(robot.jacobian(q)) < 15
-        # the tool points down at both
-        assert robot.base_T_tcp(q)[2, 2] < -0.95
+    assert robot.base_T_tcp(robot.q_home)[2, 2] < -0.95           # tool down at home
+    assert robot.base_T_cam(robot.q_ready)[2, 2] < -0.999         # camera down at ready
 
 
 def test_camera_looks_along_the_approach(robot):

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from dyngrasp.control.servo import Servo
+from dyngrasp.control.predictors import unwrap_half_turn
 from dyngrasp.geometry import make_T, top_down_R, tool_yaw
 from robots.model import RobotModel
 from sim_fish.tank import FishTank
@@ -37,7 +38,8 @@ def fish_grasp_pose(tank: FishTank, fish_id: int, lateral_offset_m: float = 0.0,
     """Top-down TCP pose that closes across the fish's width at its centre (ground truth)."""
     fish = tank.truth.fish()[fish_id]
     T = fish.world_T_fish
-    yaw = tool_yaw(T[:3, :3])
+    # The gripper is symmetric: of yaw and yaw + pi, take the one nearer the wrist at ready.
+    yaw = unwrap_half_turn(tool_yaw(T[:3, :3]), 0.0)
     side = np.array([-np.sin(yaw), np.cos(yaw), 0.0])
     p = T[:3, 3] + side * lateral_offset_m + np.array([0.0, 0.0, -0.012 + height_offset_m])
     return make_T(top_down_R(yaw), p)
@@ -47,10 +49,12 @@ def scripted_catch(tank: FishTank, robot: RobotModel, fish_id: int, lateral_offs
                    drop_after_s: float | None = None, hold_s: float = 1.6) -> ScriptedArm:
     """Stop a fish, approach from above, close, lift 15 cm and hold; with drop_after_s, open
     the gripper once the fish has been 5 cm above the water for that long."""
-    tank.school.stop(fish_id)  # a still fish: the scripted grasp has no prediction
+    # Still fish: the scripted grasp has no prediction, and no other fish may bump the target.
+    for i in range(tank.school.n):
+        tank.school.stop(i)
     arm = ScriptedArm(tank, robot)
     arm.wait(0.3)
-    for duration in (1.5, 0.5):  # the second pass corrects for drift of the floating fish
+    for duration in (2.0, 0.6):  # the second pass corrects for drift of the floating fish
         above = fish_grasp_pose(tank, fish_id, lateral_offset_m)
         above[2, 3] += 0.08
         arm.move(above, duration)

@@ -28,7 +28,7 @@ def test_a_held_lifted_fish_counts_as_caught(tank, robot):
 
 def test_a_pushed_fish_does_not_count(tank, robot):
     fish = nearest_to_centre(tank)
-    scripted_catch(tank, robot, fish, lateral_offset_m=0.03)
+    scripted_catch(tank, robot, fish, lateral_offset_m=0.04)  # a pad lands on the fish
     assert not tank.catches.caught.any()
 
 
