@@ -69,7 +69,7 @@ class RobotConfig(_Section):
     q_home: Joint7 = (0.0, -0.70, 0.0, 1.57, 0.0, 0.70, 0.0)
     # The wrist camera 0.6 m above the water over the tank centre, looking straight down: the
     # 70 x 55 deg view covers the whole 0.8 x 0.5 m water surface (condition number ~9).
-    q_ready: Joint7 = (0.144, -0.303, 0.035, 1.511, 0.093, -0.326, 0.185)
+    q_ready: Joint7 = (0.142, -0.311, 0.040, 1.560, 0.091, -0.269, 0.182)
     gripper: GripperConfig = GripperConfig()
     camera: CameraConfig = CameraConfig()
     camera_noise: CameraNoiseConfig = CameraNoiseConfig()
@@ -86,7 +86,7 @@ class TankConfig(_Section):
     floor_z: float = -0.40
     water_depth: float = Field(0.25, gt=0.05, le=1.0)
     wall_height_above_water: float = Field(0.05, ge=0)
-    bin_center_xy: tuple[float, float] = (-0.05, 0.55)
+    bin_center_xy: tuple[float, float] = (0.30, 0.57)  # beside the tank, inside the workspace
     bin_size_xy: tuple[PositiveFloat, PositiveFloat] = (0.30, 0.22)
     fluid_density: float = Field(1000.0, ge=0)
     fluid_viscosity: float = Field(0.0009, ge=0)

@@ -241,7 +241,11 @@ class DynamicGraspController:
                 self._go_ready(now_s, "missed")
             elif base_T_tcp_now[2, 3] > self.goal.base_T_tcp[2, 3] - 0.01 or since > 2.0:
                 self._enter(State.TRANSPORT, now_s)
-                self.goal = MotionGoal(self.base_T_drop.copy(), np.zeros(6))
+                # Any yaw drops a fish: keep the wrist's (modulo a half turn) and save the turn.
+                drop = self.base_T_drop.copy()
+                yaw = unwrap_half_turn(tool_yaw(drop[:3, :3]), tool_yaw(base_T_tcp_now[:3, :3]))
+                drop[:3, :3] = top_down_R(yaw)
+                self.goal = MotionGoal(drop, np.zeros(6))
         elif self.state is State.TRANSPORT:
             near = np.linalg.norm(base_T_tcp_now[:3, 3] - self.base_T_drop[:3, 3]) < 0.03
             if (near or since > 4.0) and not self._releasing:

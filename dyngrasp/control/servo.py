@@ -90,7 +90,6 @@ class Servo:
         self.q_ik = np.clip(self.q, self.ik.q_lo, self.ik.q_hi)
         self._target: CartesianTarget | None = None
         self.reference.reset(self.robot.base_T_tcp(self.q_ik))
-        self._cond_prev = 1.0
 
     def set_target(self, base_T_tcp: np.ndarray, stamp_s: float,
                    twist: np.ndarray | None = None) -> None:
@@ -146,8 +145,12 @@ class Servo:
         # The posture pull is part of how q_ik moves, so it is part of the feed-forward.
         qd_ff = lin.J_pinv @ twist + self.ik.nullspace_step(q_ik, lin, self.cfg.posture_gain_per_s)
 
-        scale, sing_status = singularity_scale(lin.cond, self._cond_prev, self.cfg)
-        self._cond_prev = lin.cond
+        # Approaching or leaving is judged by where this step goes, not by the last tick: after
+        # a halt the arm stands still and only the step can show the way out.
+        cond_next = lin.cond
+        if lin.cond > self.cfg.singularity_slowdown_cond:
+            cond_next = self.ik.linearize(q_ik).cond
+        scale, sing_status = singularity_scale(cond_next, lin.cond, self.cfg)
         if sing_status is ServoStatus.HALT_FOR_SINGULARITY:
             return self._decelerate(sing_status)
         if sing_status is not ServoStatus.NO_WARNING:

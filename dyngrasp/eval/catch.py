@@ -167,8 +167,10 @@ class CatchEpisode:
         a, tank = self._attempt, self.tank
         left, right = tank.catches.touching()
         a.touched |= a.fish in left or a.fish in right
-        a.held |= a.fish in left and a.fish in right
-        if self.controller.state is State.GRASPING:
+        state = self.controller.state
+        # Held: both pads on it once the fingers have closed (brushing both while closing is not).
+        a.held |= state in (State.LIFTING, State.TRANSPORT) and a.fish in left and a.fish in right
+        if state is State.GRASPING:
             a.unreachable |= cmd_status in (ServoStatus.JOINT_BOUND, ServoStatus.WORKSPACE_CLAMP,
                                             ServoStatus.HALT_FOR_SINGULARITY)
             fish = tank.truth.fish()[a.fish]

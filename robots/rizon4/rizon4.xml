@@ -84,15 +84,16 @@
                             rgba="0.2 0.2 0.22 1"/>
                       <!-- Fingertips at z = 0.14; the TCP is their centre. -->
                       <site name="tcp" pos="0 0 0.14" size="0.004" rgba="1 0 0 1"/>
-                      <!-- L515-like camera 7.5 cm off-axis, just below the housing so that nothing
-                           of the gripper but the pads is in view, tilted 33 deg to look at the point
-                           6 cm beyond the fingertips: a target held at the pre-grasp pose (3.5 cm
-                           beyond the TCP) sits near the image centre at ~0.14 m range. -->
-                      <geom name="camera_housing" type="box" size="0.012 0.031 0.013" pos="-0.081 0 0.079"
+                      <!-- L515-like camera 8.5 cm off-axis beside the housing, 7.5 cm behind the
+                           fingertips, tilted 33 deg toward the approach axis; the housing's edge
+                           stays just outside its view. At the pre-grasp pose the target's top is
+                           ~1 cm beyond the TCP (3.5 cm back, minus the grasp depth): 12 deg off the
+                           image centre at ~0.12 m, beyond the 0.1 m minimum range. -->
+                      <geom name="camera_housing" type="box" size="0.012 0.031 0.013" pos="-0.091 0 0.059"
                             rgba="0.1 0.1 0.1 1"/>
-                      <camera name="wrist_cam" pos="-0.075 0 0.085" fovy="55"
+                      <camera name="wrist_cam" pos="-0.085 0 0.065" fovy="55"
                               xyaxes="0 1 0 0.83761 0 -0.54627"/>
-                      <site name="wrist_cam" pos="-0.075 0 0.085" size="0.004"
+                      <site name="wrist_cam" pos="-0.085 0 0.065" size="0.004"
                             xyaxes="0 1 0 -0.83761 0 0.54627"/>
                       <body name="finger_left" pos="0 0 0.0925" gravcomp="1">
                         <inertial pos="0 0.004 0.025" mass="0.05" diaginertia="1e-5 1e-5 1e-5"/>

@@ -80,7 +80,7 @@ def test_camera_frame_is_consistent_with_the_scene(renderer):
     np.testing.assert_allclose(frame.K, intrinsics(cfg.robot.camera))
     # Points of the tank floor and walls, moved to the world, lie inside the tank's box.
     pts = back_project(frame.depth, frame.K).reshape(-1, 3)
-    pts = pts[frame.depth.ravel() > 0]
+    pts = pts[frame.depth.ravel() > 0.2]   # nearer are the gripper's own fingertips
     world = pts @ frame.base_T_cam[:3, :3].T + frame.base_T_cam[:3, 3]
     in_tank = world[world[:, 2] > cfg.sim.tank.floor_z - 0.05]
     assert len(in_tank) > 0.3 * len(world)
