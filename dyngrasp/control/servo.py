@@ -152,7 +152,7 @@ class Servo:
             cond_next = self.ik.linearize(q_ik).cond
         scale, sing_status = singularity_scale(cond_next, lin.cond, self.cfg)
         if sing_status is ServoStatus.HALT_FOR_SINGULARITY:
-            return self._decelerate(sing_status)
+            return self._escape_singularity()
         if sing_status is not ServoStatus.NO_WARNING:
             status = sing_status
 
@@ -206,6 +206,16 @@ class Servo:
             return self._decelerate(ServoStatus.RUCKIG_RECOVERY)
         return self._emit(status, np.array(out.new_position), np.array(out.new_velocity),
                           np.array(out.new_acceleration))
+
+    def _escape_singularity(self) -> JointCommand:
+        """Halted at a singularity the Cartesian step cannot leave: move in joint space toward
+        the ready posture (well conditioned) at a tenth of the speed limits, so that an
+        autonomous loop never deadlocks there; Cartesian servoing resumes once it is clear."""
+        to_ready = self.robot.q_ready - self.q
+        qd_ref = scale_uniformly(to_ready / self.dt_s, 0.1 * self.v_max)
+        self.q_ik = np.clip(self.q, self.ik.q_lo, self.ik.q_hi)
+        self.reference.reset(self.robot.base_T_tcp(self.q_ik))
+        return self._plan(qd_ref, self._zeros, self.v_max, ServoStatus.HALT_FOR_SINGULARITY)
 
     def _decelerate(self, status: ServoStatus) -> JointCommand:
         """Brake to zero velocity within the acceleration/jerk limits, then hold."""
