@@ -218,7 +218,10 @@ class ControllerConfig(_Section):
     trigger_angle_deg: float = Field(20.0, gt=0, le=180, description="delta_R (paper: 20 deg).")
     perception_latency_s: float = Field(0.1, ge=0, le=2, description="Frame capture -> grasps ready.")
     descend_time_s: float = Field(0.1, ge=0, le=1, description="Pre-grasp -> grasp, part of the horizon.")
-    close_delay_s: float = Field(0.05, ge=0, le=1, description="Grasp entry -> close command.")
+    close_distance_m: float = Field(0.01, gt=0, le=0.1, description=(
+        "Close once the TCP is this near the grasp: fingers closing on the way down land on "
+        "the fish's back and push it away."))
+    close_delay_s: float = Field(0.4, ge=0, le=1, description="Grasp entry -> close, at the latest.")
     lift_height_m: float = Field(0.15, gt=0.05, le=0.5, description="Above the water surface.")
     max_approach_tilt_deg: float = Field(30.0, gt=0, le=90, description="Grasps steeper are ignored.")
     nearest_max_jump_m: float = Field(0.06, gt=0, description="nearest: farther is a lost track.")

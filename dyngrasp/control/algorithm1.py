@@ -220,7 +220,9 @@ class DynamicGraspController:
         cfg, since = self.cfg, now_s - self._state_since
         self.gripper_action = None
         if self.state is State.GRASPING:
-            if since >= cfg.close_delay_s and not self._closing:
+            near = np.linalg.norm(base_T_tcp_now[:3, 3] - self.goal.base_T_tcp[:3, 3]) \
+                < cfg.close_distance_m
+            if (near or since >= cfg.close_delay_s) and not self._closing:
                 self._closing = True
                 self.gripper_action = "close"
                 self._close_started_s = now_s

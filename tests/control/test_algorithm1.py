@@ -213,3 +213,16 @@ def test_yaw_is_tracked_modulo_half_turn(ctrl):
     assert abs(ctrl.prediction.yaw_rate) < 1.0
     pred_R = ctrl.goal.base_T_tcp[:3, :3]
     assert rotation_angle(pred_R, top_down_R(tool_yaw(pred_R))) < 1e-9
+
+
+def test_fingers_close_only_near_the_grasp(ctrl):
+    g = [0.5, 0.0, -0.2]
+    on_grasp = base_T_tcp_from_grasp(top_down_grasp(g), DEPTH)
+    above = on_grasp.copy()
+    above[2, 3] += 0.03
+    ctrl.on_perception(result([g], 0.0), 0.0, above)      # 3 cm above: inside the trigger
+    assert ctrl.state is State.GRASPING
+    ctrl.step(0.1, above, 0.085)
+    assert ctrl.gripper_action is None                      # still descending
+    ctrl.step(0.15, on_grasp, 0.085)
+    assert ctrl.gripper_action == "close"
