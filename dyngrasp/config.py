@@ -210,8 +210,7 @@ class ControllerConfig(_Section):
 
     perception: Literal["oracle", "analytic", "learned"] = "oracle"
     tracker: Literal["nearest", "association"] = "nearest"
-    predictor: Literal["momentum", "kalman"] = Field("momentum", description=(
-        "Measured side by side with kalman in eval catch (README): momentum wins at the default speed."))
+    predictor: Literal["momentum", "kalman"] = "kalman"
     buffer_size: int = Field(10, ge=2, le=100, description="Selected grasps kept (paper: 10).")
     pregrasp_distance_m: float = Field(0.035, ge=0, le=0.2, description="d_pregrasp (paper: 3.5 cm).")
     trigger_distance_m: float = Field(0.055, gt=0, description="delta_t (paper: 5.5 cm).")
