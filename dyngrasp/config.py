@@ -232,6 +232,48 @@ class ControllerConfig(_Section):
     kalman: KalmanConfig = KalmanConfig()
 
 
+# --- perception --------------------------------------------------------------------------------
+
+class GripperGeometryConfig(_Section):
+    """The 3-box gripper of labels, collision checks and drawings (GSNet's baseline numbers);
+    grasp frame: x approach, y closing, z height."""
+
+    finger_width_m: float = Field(0.01, gt=0, le=0.05)
+    finger_length_m: float = Field(0.06, gt=0, le=0.2, description="Along the approach, back from the tips.")
+    height_m: float = Field(0.02, gt=0, le=0.1, description="Finger extent along z.")
+    max_width_m: float = Field(0.085, gt=0, le=0.2, description="Widest opening.")
+    width_margin_m: float = Field(0.005, ge=0, le=0.03, description="Added each side of the contacts.")
+
+
+class AnalyticDetectorConfig(_Section):
+    """Antipodal grasps from a single-view cloud, scored by force closure on observed points."""
+
+    seeds: int = Field(512, ge=1, le=4096, description="Surface points tried per frame.")
+    angles: int = Field(8, ge=1, le=48, description="In-plane rotations about the approach.")
+    depths_m: tuple[PositiveFloat, ...] = (0.015, 0.03)
+    normal_neighbours: int = Field(12, ge=4, le=64)
+    cluster_radius_m: float = Field(0.012, gt=0, le=0.1, description="Objects: points this close connect.")
+    neighbours: int = Field(64, ge=8, le=1024, description="Points looked at around a seed.")
+    max_friction: float = Field(0.8, gt=0, le=2, description="mu above this fails force closure.")
+    min_points: int = Field(4, ge=2, description="Observed points needed between the fingers.")
+    top_k: int = Field(100, ge=1, le=1000, description="Grasps kept after NMS (paper: top 100).")
+
+
+class PerceptionConfig(_Section):
+    """From RGB-D to grasps: crop, voxels, detector, post-processing."""
+
+    voxel_m: float = Field(0.005, gt=0, le=0.05, description="Paper: 5 mm.")
+    # Workspace crop (xmin, xmax, ymin, ymax, zmin, zmax) in the robot base frame: the water of
+    # the default tank, above its floor.
+    lims_base: tuple[float, float, float, float, float, float] = (0.20, 0.66, -0.38, 0.38, -0.37, -0.10)
+    approach_thresh_deg: float = Field(30.0, gt=0, le=180, description="Cone about straight down.")
+    # The wrist camera sees the gripper's own fingers 0.07-0.11 m away (rizon4.xml); the target
+    # at the pre-grasp pose is at ~0.12 m.
+    self_filter_depth_m: float = Field(0.112, ge=0, le=1, description="Nearer points are the gripper.")
+    gripper: GripperGeometryConfig = GripperGeometryConfig()
+    analytic: AnalyticDetectorConfig = AnalyticDetectorConfig()
+
+
 class CellConfig(_Section):
     """One robot cell: robot, simulated world and motion stack."""
 
@@ -242,6 +284,7 @@ class CellConfig(_Section):
     ik: IKConfig = IKConfig()
     servo: ServoConfig = ServoConfig()
     controller: ControllerConfig = ControllerConfig()
+    perception: PerceptionConfig = PerceptionConfig()
 
 
 def _format_errors(source: str, err: ValidationError) -> str:

@@ -15,3 +15,7 @@ class InvalidTargetError(DyngraspError):
 
 class IKError(DyngraspError):
     """Inverse kinematics was asked something it cannot answer (bad shapes, unknown frame)."""
+
+
+class PerceptionInputError(DyngraspError):
+    """An RGB-D frame or point cloud is empty or malformed; the message says which part."""

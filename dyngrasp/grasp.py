@@ -11,7 +11,6 @@ from pathlib import Path
 
 import numpy as np
 
-from dyngrasp.geometry import rotation_angle
 
 GRASP_ARRAY_LEN = 17
 
@@ -102,16 +101,30 @@ class GraspGroup:
             order = order[::-1]
         return GraspGroup(self.grasp_group_array[order])
 
+    def nms_indices(self, translation_thresh: float = 0.03,
+                    rotation_thresh: float = np.radians(30), max_keep: int | None = None) -> np.ndarray:
+        """Indices (into self, best first) that greedy NMS keeps: the best grasp of every
+        3 cm / 30 deg cluster, as graspnetAPI's nms."""
+        order = np.argsort(-self.scores, kind="stable")
+        R = self.rotation_matrices[order].reshape(-1, 9)
+        t = self.translations[order]
+        cos_thresh = 2.0 * np.cos(rotation_thresh) + 1.0   # trace(Ri^T Rj) above: closer
+        suppressed = np.zeros(len(order), dtype=bool)
+        keep: list[int] = []
+        for i in range(len(order)):
+            if suppressed[i]:
+                continue
+            keep.append(i)
+            if max_keep is not None and len(keep) >= max_keep:
+                break
+            # Everything this grasp covers is suppressed at once: one pass per kept grasp.
+            suppressed |= (np.linalg.norm(t - t[i], axis=1) <= translation_thresh) \
+                & (R @ R[i] >= cos_thresh)
+        return order[np.asarray(keep, dtype=int)]
+
     def nms(self, translation_thresh: float = 0.03, rotation_thresh: float = np.radians(30)) -> GraspGroup:
         """Greedy non-maximum suppression: keep the best grasp of every 3 cm / 30 deg cluster."""
-        g = self.sort_by_score()
-        keep: list[int] = []
-        R, t = g.rotation_matrices, g.translations
-        for i in range(len(g)):
-            if all(np.linalg.norm(t[i] - t[j]) > translation_thresh
-                   or rotation_angle(R[i], R[j]) > rotation_thresh for j in keep):
-                keep.append(i)
-        return g[np.array(keep, dtype=int)]
+        return self[self.nms_indices(translation_thresh, rotation_thresh)]
 
     def save_npy(self, path: str | Path) -> None:
         np.save(path, self.grasp_group_array)

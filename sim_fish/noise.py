@@ -7,16 +7,6 @@ import numpy as np
 from dyngrasp.config import CameraNoiseConfig
 
 
-def back_project(depth: np.ndarray, K: np.ndarray) -> np.ndarray:
-    """HxWx3 points in the camera frame (OpenCV) from planar depth (m) and intrinsics."""
-    h, w = depth.shape
-    u = np.arange(w, dtype=np.float32)[None, :]
-    v = np.arange(h, dtype=np.float32)[:, None]
-    x = (u - K[0, 2]) / K[0, 0] * depth
-    y = (v - K[1, 2]) / K[1, 1] * depth
-    return np.stack([x, y, depth], axis=-1)
-
-
 def incidence_cos(depth: np.ndarray, K: np.ndarray) -> np.ndarray:
     """|cos| of the angle between each pixel's viewing ray and the surface normal.
 

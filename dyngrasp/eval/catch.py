@@ -93,8 +93,13 @@ def make_perception(name: str, tank: FishTank):
 
         return OraclePerception(tank.truth, tank.cfg.sim.tank.water_z,
                                 tank.cfg.robot.camera.min_range_m)
+    if name == "analytic":
+        from dyngrasp.perception.analytic_perception import AnalyticPerception
+
+        return AnalyticPerception(tank.cfg.perception, tank.cfg.robot.camera, seed=tank.seed)
     raise NotImplementedError(
-        f"perception {name!r} arrives with the grasp perception issues; use --perception oracle")
+        f"perception {name!r} arrives with the learned geometry module; use --perception "
+        "analytic or oracle")
 
 
 def target_region(cfg: CellConfig) -> WorkspaceBox:

@@ -3,7 +3,7 @@ import pytest
 
 from dyngrasp.config import CellConfig, RobotConfig, CameraConfig, CameraNoiseConfig
 from sim_fish.camera import intrinsics
-from sim_fish.noise import back_project
+from dyngrasp.perception.cloud import back_project
 from sim_fish.scene import FISH_SHAPES
 from sim_fish.tank import FishTank
 

@@ -1,0 +1,147 @@
+"""The analytic grasp detector: antipodal candidates from surface normals of a single-view cloud,
+scored by force closure on the observed points, collision-checked and centred.
+
+A baseline and a fallback for the learned geometry module; needs no training. Frames: the
+input cloud and the returned grasps are in the camera frame (OpenCV), like AnyGrasp's.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
+
+from dyngrasp.config import AnalyticDetectorConfig, GripperGeometryConfig
+from dyngrasp.exceptions import PerceptionInputError
+from dyngrasp.grasp import GraspGroup
+from dyngrasp.perception.grasp_quality import evaluate
+
+
+def estimate_normals(points: np.ndarray, k: int = 12, tree: cKDTree | None = None) -> np.ndarray:
+    """(N, 3) unit normals by PCA over k neighbours, turned toward the camera at the origin."""
+    tree = tree or cKDTree(points)
+    k = min(k, len(points))
+    _, idx = tree.query(points, k=k)
+    nb = points[idx.reshape(len(points), k)]
+    centred = nb - nb.mean(axis=1, keepdims=True)
+    cov = np.einsum("nki,nkj->nij", centred, centred)
+    _, vecs = np.linalg.eigh(cov)
+    normals = vecs[:, :, 0]
+    flip = (normals * points).sum(axis=1) > 0
+    normals[flip] *= -1.0
+    return normals
+
+
+def _frames(approaches: np.ndarray, angles: int) -> np.ndarray:
+    """(M, angles, 3, 3) grasp rotations with x = approach, y turned about it in [0, pi)."""
+    a = approaches / np.linalg.norm(approaches, axis=1, keepdims=True)
+    ref = np.where((np.abs(a[:, 0]) < 0.9)[:, None], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
+    y0 = np.cross(a, ref)
+    y0 /= np.linalg.norm(y0, axis=1, keepdims=True)
+    z0 = np.cross(a, y0)
+    th = np.arange(angles) * np.pi / angles
+    y = np.cos(th)[None, :, None] * y0[:, None] + np.sin(th)[None, :, None] * z0[:, None]
+    a = np.broadcast_to(a[:, None], y.shape)
+    return np.stack([a, y, np.cross(a, y)], axis=3)
+
+
+def cluster(points: np.ndarray, tree: cKDTree, radius_m: float) -> np.ndarray:
+    """(N,) object labels: connected components of the radius-neighbour graph."""
+    pairs = tree.query_pairs(radius_m, output_type="ndarray")
+    n = len(points)
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    return connected_components(graph, directed=False)[1]
+
+
+def stable_score(centroid: np.ndarray, t: np.ndarray, R: np.ndarray, labels: np.ndarray) -> np.ndarray:
+    """The paper's stable score: distance from the object's centre of gravity (uniform density,
+    here the centroid of its observed points) to the gripper plane (x, y through t), divided by
+    the largest such distance on the same object. 0 = through the centre, 1 = the worst."""
+    dist = np.abs(np.einsum("gi,gi->g", R[:, :, 2], centroid - t))
+    worst = np.zeros(labels.max() + 1)
+    np.maximum.at(worst, labels, dist)
+    return dist / np.maximum(worst[labels], 1e-9)
+
+
+class AnalyticDetector:
+    """`get_grasp` shaped like the AnyGrasp SDK's, on a camera-frame cloud."""
+
+    def __init__(self, cfg: AnalyticDetectorConfig | None = None,
+                 gripper: GripperGeometryConfig | None = None, seed: int = 0):
+        self.cfg = cfg or AnalyticDetectorConfig()
+        self.gripper = gripper or GripperGeometryConfig()
+        self.rng = np.random.default_rng(seed)
+
+    def get_grasp(self, points: np.ndarray, colors: np.ndarray | None = None,
+                  approach: np.ndarray | None = None, approach_thresh: float | None = None,
+                  region_mask: np.ndarray | None = None) -> tuple[GraspGroup, np.ndarray]:
+        """Grasps (camera frame, best first, NMS'd) and, per grasp, the mean colour of the
+        points between its fingers.
+
+        approach: preferred approach direction (camera frame); with approach_thresh (rad) only
+        grasps within that cone are kept. region_mask: bool per point, grasp seeds only there.
+        """
+        points = np.asarray(points, dtype=np.float64)
+        if points.ndim != 2 or points.shape[1] != 3:
+            raise PerceptionInputError(f"points must be (N, 3), got {points.shape}")
+        if not np.isfinite(points).all():
+            raise PerceptionInputError("points contain NaN or inf; drop invalid depth first")
+        colors = np.zeros_like(points) if colors is None else np.asarray(colors, np.float64)
+        if len(points) < self.cfg.min_points:
+            return GraspGroup(), np.zeros((0, 3))
+        cfg, g = self.cfg, self.gripper
+        tree = cKDTree(points)
+        normals = estimate_normals(points, cfg.normal_neighbours, tree)
+        labels = cluster(points, tree, cfg.cluster_radius_m)
+        centroids = np.zeros((labels.max() + 1, 3))
+        np.add.at(centroids, labels, points)
+        centroids /= np.bincount(labels)[:, None]
+        candidates = np.flatnonzero(region_mask) if region_mask is not None else np.arange(len(points))
+        if len(candidates) == 0:
+            return GraspGroup(), np.zeros((0, 3))
+        seeds = self.rng.choice(candidates, size=min(cfg.seeds, len(candidates)), replace=False)
+        reach = g.max_width_m / 2 + g.finger_width_m + g.finger_length_m
+        k = min(cfg.neighbours, len(points))
+        _, nb = tree.query(points[seeds], k=k, distance_upper_bound=reach)
+        nb = nb.reshape(len(seeds), k)
+        present = nb < len(points)
+        nb = np.where(present, nb, 0)
+        # Approach into the surface; with a preferred direction, also along it.
+        approaches = [-normals[seeds]] if approach is None else \
+            [-normals[seeds], np.broadcast_to(np.asarray(approach, float), (len(seeds), 3))]
+        R = np.stack([_frames(a, cfg.angles) for a in approaches], axis=1)   # (S, V, A, 3, 3)
+        n_seed, per_seed = len(seeds), R.shape[1] * R.shape[2]
+        R = R.reshape(n_seed * per_seed, 3, 3)
+        owner = np.repeat(np.arange(n_seed), per_seed)
+        if approach is not None and approach_thresh is not None:
+            pref = np.asarray(approach, float) / np.linalg.norm(approach)
+            keep = R[:, :, 0] @ pref >= np.cos(approach_thresh)
+            R, owner = R[keep], owner[keep]
+        # Deepest first: among equally scored grasps NMS keeps the first, and a deeper grasp
+        # closes nearer the middle of the object.
+        depths = np.sort(np.asarray(cfg.depths_m, dtype=float))[::-1]
+        R, owner = np.repeat(R, len(depths), axis=0), np.repeat(owner, len(depths))
+        d = np.tile(depths, len(R) // len(depths))
+        rel = points[nb] - points[seeds][:, None]                              # (S, K, 3)
+        local = np.matmul(rel[owner], R)                                       # (C, K, 3)
+        n_local = np.matmul(normals[nb][owner], R)
+        mask = present[owner]
+        ev = evaluate(local, n_local, mask, d, g, cfg.min_points)
+        ok = np.flatnonzero(ev.valid & (ev.mu <= cfg.max_friction))
+        if len(ok) == 0:
+            return GraspGroup(), np.zeros((0, 3))
+        R, d, c, w, own = R[ok], d[ok], ev.center_y[ok], ev.width[ok], owner[ok]
+        t = points[seeds][own] + R[:, :, 1] * c[:, None]
+        obj = labels[seeds][own]
+        # Inference score of the paper: grasp score x (1 - stable score).
+        score = (1.1 - ev.mu[ok]) * (1.0 - stable_score(centroids[obj], t, R, obj))
+        rows = np.column_stack([score, w, np.full(len(ok), g.height_m), d,
+                                R.reshape(-1, 9), t, obj.astype(float)])
+        between = mask[ok] & (np.abs(local[ok][:, :, 1] - c[:, None]) <= w[:, None] / 2) \
+            & (local[ok][:, :, 0] <= d[:, None]) & (local[ok][:, :, 0] >= d[:, None] - g.finger_length_m)
+        col = colors[nb][own]
+        feats = (col * between[..., None]).sum(axis=1) / np.maximum(between.sum(axis=1), 1)[:, None]
+        gg = GraspGroup(rows)
+        keep = gg.nms_indices(max_keep=cfg.top_k)
+        return gg[keep], feats[keep]

@@ -1,0 +1,50 @@
+"""`analytic` perception: RGB-D frame -> cloud -> workspace crop -> voxels -> analytic grasps.
+
+Sees only what a robot sees: the frame, its intrinsics and the camera pose at capture.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from dyngrasp.config import CameraConfig, PerceptionConfig
+from dyngrasp.geometry import inv_T
+from dyngrasp.grasp import GraspGroup
+from dyngrasp.perception.analytic import AnalyticDetector
+from dyngrasp.perception.base import PerceptionResult
+from dyngrasp.perception.cloud import cloud_from_rgbd, crop, voxel_downsample
+from sim_fish.camera import RGBDFrame
+
+FEATURE_DIM = 3 + 12   # mean colour between the fingers, then the pose (R row-major, t)
+
+
+class AnalyticPerception:
+    """Grasps on whatever lies in the workspace, approaching within a cone about straight down."""
+
+    name = "analytic"
+
+    def __init__(self, cfg: PerceptionConfig, camera: CameraConfig, seed: int = 0):
+        self.cfg, self.camera = cfg, camera
+        self.detector = AnalyticDetector(cfg.analytic, cfg.gripper, seed=seed)
+        self.last_stats: dict[str, float] = {}
+
+    def detect(self, frame: RGBDFrame) -> PerceptionResult:
+        t0 = time.perf_counter()
+        near = max(self.camera.min_range_m, self.cfg.self_filter_depth_m)
+        cloud = cloud_from_rgbd(frame.rgb, frame.depth, frame.K, near, self.camera.max_range_m)
+        cloud = voxel_downsample(crop(cloud, self.cfg.lims_base, frame.base_T_cam), self.cfg.voxel_m)
+        t1 = time.perf_counter()
+        cam_T_base = inv_T(frame.base_T_cam)
+        down_cam = cam_T_base[:3, :3] @ np.array([0.0, 0.0, -1.0])
+        grasps, colours = self.detector.get_grasp(
+            cloud.points, cloud.colors, approach=down_cam,
+            approach_thresh=np.radians(self.cfg.approach_thresh_deg))
+        features = np.column_stack([colours, grasps.grasp_group_array[:, 4:16]]) if len(grasps) \
+            else np.zeros((0, FEATURE_DIM))
+        t2 = time.perf_counter()
+        self.last_stats = {"cloud_ms": 1e3 * (t1 - t0), "detection_ms": 1e3 * (t2 - t1),
+                           "points": float(len(cloud))}
+        return PerceptionResult(grasps if len(grasps) else GraspGroup(), features, frame.stamp_ns,
+                                frame.base_T_cam.copy(), t2 - t0)

@@ -1,0 +1,102 @@
+"""Point clouds from RGB-D: back-projection, invalid-depth accounting, workspace crop, voxels.
+
+Points are (N, 3) float32 metres in the camera frame (OpenCV: x right, y down, z forward)
+unless a name says otherwise; colours are (N, 3) float32 in [0, 1].
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from dyngrasp.exceptions import PerceptionInputError
+
+
+@dataclass(frozen=True)
+class PointCloud:
+    """Points and colours in one frame, and how many pixels were dropped and why."""
+
+    points: np.ndarray
+    colors: np.ndarray
+    dropped: dict[str, int] = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return len(self.points)
+
+    def select(self, mask: np.ndarray) -> PointCloud:
+        return PointCloud(self.points[mask], self.colors[mask], dict(self.dropped))
+
+
+def back_project(depth: np.ndarray, K: np.ndarray) -> np.ndarray:
+    """HxWx3 points in the camera frame from planar depth (m) and 3x3 intrinsics."""
+    h, w = depth.shape
+    u = np.arange(w, dtype=np.float32)[None, :]
+    v = np.arange(h, dtype=np.float32)[:, None]
+    x = (u - K[0, 2]) / K[0, 0] * depth
+    y = (v - K[1, 2]) / K[1, 1] * depth
+    return np.stack([x, y, depth], axis=-1)
+
+
+def cloud_from_rgbd(rgb: np.ndarray, depth: np.ndarray, K: np.ndarray,
+                    min_depth_m: float = 0.1, max_depth_m: float = 3.0) -> PointCloud:
+    """Camera-frame cloud of the valid pixels; 0, NaN, inf and out-of-range depths are dropped
+    and counted in `dropped` (keys: invalid, too_near, too_far)."""
+    depth = np.asarray(depth)
+    if depth.ndim != 2 or depth.size == 0:
+        raise PerceptionInputError(f"depth must be a non-empty HxW image, got shape {depth.shape}")
+    if rgb is None or np.asarray(rgb).shape[:2] != depth.shape or np.asarray(rgb).ndim != 3:
+        raise PerceptionInputError(
+            f"rgb must be HxWx3 matching depth {depth.shape}, got "
+            f"{None if rgb is None else np.asarray(rgb).shape}")
+    K = np.asarray(K, dtype=np.float64)
+    if K.shape != (3, 3) or not np.isfinite(K).all() or K[0, 0] <= 0 or K[1, 1] <= 0:
+        raise PerceptionInputError("K must be finite 3x3 intrinsics with positive focal lengths")
+    d = depth.astype(np.float32, copy=False)
+    finite = np.isfinite(d) & (d > 0)
+    near = finite & (d < min_depth_m)
+    far = finite & (d > max_depth_m)
+    valid = finite & ~near & ~far
+    pts = back_project(np.where(valid, d, 0.0).astype(np.float32), K)[valid]
+    rgb = np.asarray(rgb)
+    colors = rgb[valid].astype(np.float32)
+    if rgb.dtype == np.uint8:
+        colors /= 255.0
+    dropped = {"invalid": int((~finite).sum()), "too_near": int(near.sum()), "too_far": int(far.sum())}
+    return PointCloud(pts.astype(np.float32), colors, dropped)
+
+
+def crop(cloud: PointCloud, lims: tuple[float, float, float, float, float, float],
+         frame_T_cam: np.ndarray | None = None) -> PointCloud:
+    """Keep the points inside lims = (xmin, xmax, ymin, ymax, zmin, zmax), stated in the frame
+    that frame_T_cam maps to (the camera frame itself when None, as AnyGrasp's `lims`)."""
+    lo = np.array(lims[0::2], dtype=np.float32)
+    hi = np.array(lims[1::2], dtype=np.float32)
+    if len(lims) != 6 or (lo >= hi).any():
+        raise PerceptionInputError(f"lims must be (xmin, xmax, ymin, ymax, zmin, zmax), got {lims}")
+    p = cloud.points
+    if frame_T_cam is not None:
+        p = p @ frame_T_cam[:3, :3].T.astype(np.float32) + frame_T_cam[:3, 3].astype(np.float32)
+    mask = ((p >= lo) & (p <= hi)).all(axis=1)
+    out = cloud.select(mask)
+    out.dropped["outside_lims"] = int((~mask).sum())
+    return out
+
+
+def voxel_downsample(cloud: PointCloud, voxel_m: float = 0.005) -> PointCloud:
+    """One point per occupied voxel: the mean of its points and colours (paper: 5 mm)."""
+    if voxel_m <= 0:
+        raise PerceptionInputError(f"voxel size must be positive, got {voxel_m}")
+    if len(cloud) == 0:
+        return cloud
+    keys = np.floor(cloud.points / voxel_m).astype(np.int64)
+    _, inverse, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
+    inverse = inverse.ravel()
+    n = len(counts)
+    pts = np.zeros((n, 3), np.float64)
+    cols = np.zeros((n, 3), np.float64)
+    np.add.at(pts, inverse, cloud.points)
+    np.add.at(cols, inverse, cloud.colors)
+    pts /= counts[:, None]
+    cols /= counts[:, None]
+    return PointCloud(pts.astype(np.float32), cols.astype(np.float32), dict(cloud.dropped))

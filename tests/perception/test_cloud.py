@@ -1,0 +1,56 @@
+import numpy as np
+import pytest
+
+from dyngrasp.exceptions import PerceptionInputError
+from dyngrasp.perception.cloud import PointCloud, cloud_from_rgbd, crop, voxel_downsample
+
+K = np.array([[100.0, 0, 15.5], [0, 100.0, 11.5], [0, 0, 1]])
+
+
+def frame(depth_value=0.5):
+    depth = np.full((24, 32), depth_value, np.float32)
+    rgb = np.full((24, 32, 3), 255, np.uint8)
+    return rgb, depth
+
+
+def test_invalid_depth_is_dropped_and_counted():
+    rgb, depth = frame()
+    depth[0, :4] = 0.0
+    depth[1, :3] = np.nan
+    depth[2, :2] = np.inf
+    depth[3, :5] = 0.05       # nearer than the minimum range
+    depth[4, :6] = 9.0        # beyond the maximum
+    cloud = cloud_from_rgbd(rgb, depth, K, 0.1, 3.0)
+    assert cloud.dropped == {"invalid": 9, "too_near": 5, "too_far": 6}
+    assert len(cloud) == 24 * 32 - 20
+    assert np.isfinite(cloud.points).all() and cloud.colors.max() == 1.0
+    # The optical centre pixel back-projects onto the axis.
+    assert np.allclose(cloud.points[:, 2], 0.5)
+
+
+@pytest.mark.parametrize("bad", ["empty", "rgb", "K"])
+def test_malformed_input_says_what(bad):
+    rgb, depth = frame()
+    kw = {"rgb": rgb, "depth": depth, "K": K}
+    if bad == "empty":
+        kw["depth"] = np.zeros((0, 0), np.float32)
+    elif bad == "rgb":
+        kw["rgb"] = rgb[:10]
+    else:
+        kw["K"] = np.eye(3) * np.nan
+    with pytest.raises(PerceptionInputError, match={"empty": "depth", "rgb": "rgb", "K": "K"}[bad]):
+        cloud_from_rgbd(**kw)
+
+
+def test_crop_in_another_frame_and_voxels():
+    pts = np.array([[0.0, 0.0, 0.5], [0.001, 0.001, 0.501], [0.2, 0.0, 0.5], [0.0, 0.0, 2.0]], np.float32)
+    cloud = PointCloud(pts, np.ones_like(pts))
+    base_T_cam = np.eye(4)
+    base_T_cam[:3, 3] = [1.0, 0.0, 0.0]
+    kept = crop(cloud, (0.9, 1.1, -0.1, 0.1, 0.0, 1.0), base_T_cam)
+    assert len(kept) == 2 and kept.dropped["outside_lims"] == 2
+    merged = voxel_downsample(kept, 0.005)
+    assert len(merged) == 1
+    assert np.allclose(merged.points[0], pts[:2].mean(axis=0), atol=1e-6)
+    with pytest.raises(PerceptionInputError, match="lims"):
+        crop(cloud, (1.0, 0.0, 0, 1, 0, 1))

@@ -1,0 +1,82 @@
+"""Force closure, collision and centering on cases with known answers."""
+
+import numpy as np
+
+from dyngrasp.config import AnalyticDetectorConfig, GripperGeometryConfig
+from dyngrasp.perception.analytic import AnalyticDetector
+from dyngrasp.perception.cloud import PointCloud, voxel_downsample
+from dyngrasp.perception.grasp_quality import evaluate
+
+G = GripperGeometryConfig()
+
+
+def one(points, normals, depth=0.02):
+    """Evaluate one top-down candidate (grasp frame = the points' frame)."""
+    p = np.asarray(points, float)[None]
+    n = np.asarray(normals, float)[None]
+    return evaluate(p, n, np.ones(p.shape[:2], bool), np.array([depth]), G, min_points=2)
+
+
+def box_faces(half_width=0.015, offset=0.0):
+    """Two parallel faces of a box, normals along the closing axis y (grasp frame)."""
+    x = np.linspace(0.0, 0.02, 5)
+    z = np.linspace(-0.008, 0.008, 5)
+    xx, zz = np.meshgrid(x, z)
+    left = np.column_stack([xx.ravel(), np.full(xx.size, offset - half_width), zz.ravel()])
+    right = left.copy()
+    right[:, 1] = offset + half_width
+    pts = np.vstack([left, right])
+    nrm = np.vstack([np.tile([0, -1.0, 0], (len(left), 1)), np.tile([0, 1.0, 0], (len(right), 1))])
+    return pts, nrm
+
+
+def test_box_across_parallel_faces_holds_at_low_friction():
+    ev = one(*box_faces())
+    assert ev.valid[0] and ev.mu[0] < 0.05
+    assert ev.width[0] == np.float64(0.03 + 2 * G.width_margin_m)
+
+
+def test_sphere_grasped_off_centre_fails_force_closure():
+    r, c = 0.02, np.array([0.0, 0.0, 0.025])     # the fingers close on its bottom cap only
+    th, ph = np.meshgrid(np.linspace(0, np.pi, 40), np.linspace(0, 2 * np.pi, 80))
+    n = np.column_stack([(np.sin(th) * np.cos(ph)).ravel(), (np.sin(th) * np.sin(ph)).ravel(),
+                         np.cos(th).ravel()])
+    ev = one(c + r * n, n)
+    assert ev.valid[0] and ev.mu[0] > 1.0
+    centred = one(r * n, n)
+    assert centred.mu[0] < 0.2
+
+
+def test_a_wall_where_a_finger_goes_is_a_collision():
+    pts, nrm = box_faces(half_width=0.035)      # 7 cm wide: fingers at |y| in [4, 5] cm
+    assert one(pts, nrm).valid[0]
+    wall = np.column_stack([np.full(20, 0.01), np.full(20, 0.045), np.linspace(-0.009, 0.009, 20)])
+    ev = one(np.vstack([pts, wall]), np.vstack([nrm, np.tile([0, 1.0, 0], (20, 1))]))
+    assert not ev.valid[0]
+
+
+def test_centering_on_symmetric_and_offset_objects():
+    assert abs(one(*box_faces()).center_y[0]) < 1e-12
+    ev = one(*box_faces(offset=0.01))
+    assert np.isclose(ev.center_y[0], 0.01)
+
+
+def test_detector_finds_a_grasp_across_a_fish_seen_from_above():
+    a, b, c = 0.05, 0.013, 0.015
+    u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 160), np.linspace(0, np.pi, 80))
+    P = np.stack([a * np.cos(u) * np.sin(v), b * np.sin(u) * np.sin(v), c * np.cos(v)], -1).reshape(-1, 3)
+    N = P / np.array([a * a, b * b, c * c])
+    N /= np.linalg.norm(N, axis=1, keepdims=True)
+    P_cam, N_cam = P * [1, 1, -1] + [0, 0, 0.35], N * [1, 1, -1]
+    seen = (N_cam * P_cam).sum(1) < -0.1 * np.linalg.norm(P_cam, axis=1)
+    cloud = voxel_downsample(PointCloud(P_cam[seen], np.ones_like(P_cam[seen])), 0.005)
+    det = AnalyticDetector(AnalyticDetectorConfig(), G, seed=0)
+    gg, feats = det.get_grasp(cloud.points, cloud.colors, approach=np.array([0, 0, 1.0]),
+                              approach_thresh=np.radians(30))
+    assert len(gg) >= 1 and feats.shape == (len(gg), 3)
+    best = gg[0]
+    closing = best.rotation_matrices[0][:, 1]
+    assert abs(closing[1]) > 0.9                             # across the body, not along it
+    assert abs(best.translations[0][0]) < 0.02               # near the middle (stable score)
+    assert 0.026 <= best.widths[0] <= 0.085
+    assert best.rotation_matrices[0][:, 0] @ [0, 0, 1.0] > np.cos(np.radians(30))
