@@ -148,6 +148,7 @@ class IKConfig(_Section):
     posture_gain: float = Field(0.05, ge=0, le=1, description="Nullspace pull toward q_ready.")
     joint_margin_rad: float = Field(0.1, ge=0, le=0.5)
     max_iterations: int = Field(200, ge=1)
+    restarts: int = Field(30, ge=0, le=1000, description="Random seeds tried after q0 fails.")
     tolerance_m: float = Field(1e-4, gt=0)
     tolerance_rad: float = Field(1e-3, gt=0)
     max_step_rad: float = Field(0.3, gt=0, description="Per-iteration joint step clamp.")

@@ -126,10 +126,10 @@ class DifferentialIK:
         return IKResult(q, ok, pos, rot, iters)
 
     def solve_with_restarts(self, base_T_target: np.ndarray, q0: np.ndarray,
-                            rng: np.random.Generator, restarts: int = 10) -> IKResult:
-        """solve() from q0, then from random seeds until one converges."""
+                            rng: np.random.Generator, restarts: int | None = None) -> IKResult:
+        """solve() from q0, then from random seeds (config: 30) until one converges."""
         best = self.solve(base_T_target, q0)
-        for _ in range(restarts):
+        for _ in range(self.cfg.restarts if restarts is None else restarts):
             if best.converged:
                 break
             res = self.solve(base_T_target, self.robot.random_configuration(rng, 0.2))
