@@ -15,13 +15,12 @@ from pathlib import Path
 
 import numpy as np
 
-from dyngrasp.config import CellConfig
+from dyngrasp.config import CellConfig, WorkspaceConfig
 from dyngrasp.control.algorithm1 import DynamicGraspController, Event, State
 from dyngrasp.control.predictors import make_predictor
 from dyngrasp.control.safety import ServoStatus, WorkspaceBox
 from dyngrasp.control.servo import Servo
 from dyngrasp.control.trackers import make_tracker
-from dyngrasp.config import WorkspaceConfig
 from dyngrasp.eval.reporting import progress
 from dyngrasp.geometry import make_T, top_down_R
 from robots.model import RobotModel
