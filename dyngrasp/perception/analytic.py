@@ -7,6 +7,8 @@ input cloud and the returned grasps are in the camera frame (OpenCV), like AnyGr
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
@@ -72,31 +74,41 @@ class AnalyticDetector:
         self.cfg = cfg or AnalyticDetectorConfig()
         self.gripper = gripper or GripperGeometryConfig()
         self.rng = np.random.default_rng(seed)
+        self.last_timing_ms: dict[str, float] = {}
 
     def get_grasp(self, points: np.ndarray, colors: np.ndarray | None = None,
                   approach: np.ndarray | None = None, approach_thresh: float | None = None,
-                  region_mask: np.ndarray | None = None) -> tuple[GraspGroup, np.ndarray]:
+                  region_mask: np.ndarray | None = None, collision_detection: bool = True,
+                  max_grasps: int | None = -1) -> tuple[GraspGroup, np.ndarray]:
         """Grasps (camera frame, best first, NMS'd) and, per grasp, the mean colour of the
         points between its fingers.
 
         approach: preferred approach direction (camera frame); with approach_thresh (rad) only
         grasps within that cone are kept. region_mask: bool per point, grasp seeds only there.
+        collision_detection=False skips the 3-box collision test. max_grasps: how many NMS
+        keeps (-1: the config's top_k, None: all).
         """
         points = np.asarray(points, dtype=np.float64)
         if points.ndim != 2 or points.shape[1] != 3:
             raise PerceptionInputError(f"points must be (N, 3), got {points.shape}")
         if not np.isfinite(points).all():
             raise PerceptionInputError("points contain NaN or inf; drop invalid depth first")
+        if region_mask is not None and np.shape(region_mask) != (len(points),):
+            raise PerceptionInputError(
+                f"region_mask must be one bool per point ({len(points)}), got {np.shape(region_mask)}")
         colors = np.zeros_like(points) if colors is None else np.asarray(colors, np.float64)
+        self.last_timing_ms = {}
         if len(points) < self.cfg.min_points:
             return GraspGroup(), np.zeros((0, 3))
         cfg, g = self.cfg, self.gripper
+        t0 = time.perf_counter()
         tree = cKDTree(points)
         normals = estimate_normals(points, cfg.normal_neighbours, tree)
         labels = cluster(points, tree, cfg.cluster_radius_m)
         centroids = np.zeros((labels.max() + 1, 3))
         np.add.at(centroids, labels, points)
         centroids /= np.bincount(labels)[:, None]
+        t1 = time.perf_counter()
         candidates = np.flatnonzero(region_mask) if region_mask is not None else np.arange(len(points))
         if len(candidates) == 0:
             return GraspGroup(), np.zeros((0, 3))
@@ -127,8 +139,11 @@ class AnalyticDetector:
         local = np.matmul(rel[owner], R)                                       # (C, K, 3)
         n_local = np.matmul(normals[nb][owner], R)
         mask = present[owner]
-        ev = evaluate(local, n_local, mask, d, g, cfg.min_points)
+        ev = evaluate(local, n_local, mask, d, g, cfg.min_points, collision_detection)
         ok = np.flatnonzero(ev.valid & (ev.mu <= cfg.max_friction))
+        t2 = time.perf_counter()
+        self.last_timing_ms = {"normals_clusters": 1e3 * (t1 - t0), "candidates": 1e3 * (t2 - t1),
+                               "nms": 0.0}
         if len(ok) == 0:
             return GraspGroup(), np.zeros((0, 3))
         R, d, c, w, own = R[ok], d[ok], ev.center_y[ok], ev.width[ok], owner[ok]
@@ -143,5 +158,6 @@ class AnalyticDetector:
         col = colors[nb][own]
         feats = (col * between[..., None]).sum(axis=1) / np.maximum(between.sum(axis=1), 1)[:, None]
         gg = GraspGroup(rows)
-        keep = gg.nms_indices(max_keep=cfg.top_k)
+        keep = gg.nms_indices(max_keep=cfg.top_k if max_grasps == -1 else max_grasps)
+        self.last_timing_ms["nms"] = 1e3 * (time.perf_counter() - t2)
         return gg[keep], feats[keep]

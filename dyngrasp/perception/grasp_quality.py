@@ -67,7 +67,8 @@ def force_closure_mu(normals_local: np.ndarray, left: np.ndarray, right: np.ndar
 
 
 def evaluate(local: np.ndarray, normals_local: np.ndarray, mask: np.ndarray, depth: np.ndarray,
-             g: GripperGeometryConfig, min_points: int = 4) -> GraspEvaluation:
+             g: GripperGeometryConfig, min_points: int = 4,
+             check_collision: bool = True) -> GraspEvaluation:
     """Contacts, width, centering and force closure of G candidates at once."""
     inside = between_fingers(local, mask, depth, g)
     count = inside.sum(axis=1)
@@ -82,6 +83,7 @@ def evaluate(local: np.ndarray, normals_local: np.ndarray, mask: np.ndarray, dep
     ok = (count >= min_points) & (width <= g.max_width_m) & (hi - lo > 0.003)
     width = np.where(ok, width, g.max_width_m)
     center_y = np.where(ok, center_y, 0.0)
-    ok &= ~collides(local, mask, depth, width, center_y, g)
+    if check_collision:
+        ok &= ~collides(local, mask, depth, width, center_y, g)
     mu = np.where(ok, force_closure_mu(normals_local, left, right), np.inf)
     return GraspEvaluation(ok, mu, width, center_y, left, right)

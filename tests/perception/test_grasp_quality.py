@@ -6,6 +6,7 @@ from dyngrasp.config import AnalyticDetectorConfig, GripperGeometryConfig
 from dyngrasp.perception.analytic import AnalyticDetector
 from dyngrasp.perception.cloud import PointCloud, voxel_downsample
 from dyngrasp.perception.grasp_quality import evaluate
+from tests.perception.synthetic import fish_cloud
 
 G = GripperGeometryConfig()
 
@@ -62,14 +63,8 @@ def test_centering_on_symmetric_and_offset_objects():
 
 
 def test_detector_finds_a_grasp_across_a_fish_seen_from_above():
-    a, b, c = 0.05, 0.013, 0.015
-    u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 160), np.linspace(0, np.pi, 80))
-    P = np.stack([a * np.cos(u) * np.sin(v), b * np.sin(u) * np.sin(v), c * np.cos(v)], -1).reshape(-1, 3)
-    N = P / np.array([a * a, b * b, c * c])
-    N /= np.linalg.norm(N, axis=1, keepdims=True)
-    P_cam, N_cam = P * [1, 1, -1] + [0, 0, 0.35], N * [1, 1, -1]
-    seen = (N_cam * P_cam).sum(1) < -0.1 * np.linalg.norm(P_cam, axis=1)
-    cloud = voxel_downsample(PointCloud(P_cam[seen], np.ones_like(P_cam[seen])), 0.005)
+    pts = fish_cloud()
+    cloud = voxel_downsample(PointCloud(pts, np.ones_like(pts)), 0.005)
     det = AnalyticDetector(AnalyticDetectorConfig(), G, seed=0)
     gg, feats = det.get_grasp(cloud.points, cloud.colors, approach=np.array([0, 0, 1.0]),
                               approach_thresh=np.radians(30))

@@ -1,0 +1,39 @@
+"""`dyngrasp bench perception`: ms per frame, per stage, on wrist-camera frames of the tank."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dyngrasp.config import CellConfig
+from dyngrasp.eval.reporting import progress
+
+
+def run(cfg: CellConfig, detector: str = "analytic", frames: int = 60, seed: int = 0) -> dict:
+    """Frames from the ready pose over 8 swimming fish (30 Hz), each through the detector."""
+    from dyngrasp.perception.analytic_perception import AnalyticPerception
+    from sim_fish.tank import FishTank
+
+    if detector != "analytic":
+        raise NotImplementedError(f"detector {detector!r} arrives with the learned geometry module")
+    tank = FishTank(cfg, seed=seed)
+    perception = AnalyticPerception(cfg.perception, cfg.robot.camera, seed=seed)
+    steps = max(1, int(round(1.0 / (cfg.robot.camera.rate_hz * tank.dt_s))))
+    stages: dict[str, list[float]] = {}
+    totals, grasps, points = [], [], []
+    perception.detect(tank.capture())   # warm-up: first-call allocations are not the cost
+    for k in range(frames):
+        tank.step(steps)
+        result = perception.detect(tank.capture())
+        totals.append(result.compute_s * 1e3)
+        grasps.append(len(result.grasps))
+        points.append(perception.last_stats["points"])
+        timing = {"cloud": perception.last_stats["cloud_ms"], **perception.detector.last_timing_ms}
+        for name, ms in timing.items():
+            stages.setdefault(name, []).append(ms)
+        if (k + 1) % 20 == 0:
+            progress(f"frame {k + 1}/{frames}: {np.median(totals):.1f} ms median so far")
+    tank.close()
+    return {"total_ms_median": float(np.median(totals)), "total_ms_p95": float(np.percentile(totals, 95)),
+            "stages_ms": {k: float(np.median(v)) for k, v in stages.items()},
+            "grasps_per_frame": float(np.mean(grasps)), "points_per_frame": float(np.mean(points)),
+            "frames": frames, "detector": detector, "seed": seed}

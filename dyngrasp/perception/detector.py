@@ -1,0 +1,72 @@
+"""`GraspDetector`: the AnyGrasp SDK's `get_grasp` call, on our detectors.
+
+    detector = GraspDetector(PerceptionConfig())
+    gg, cloud = detector.get_grasp(points, colors, lims=[-0.2, 0.2, -0.2, 0.2, 0.2, 0.8])
+    base_T_tcp = robots.gripper.base_T_tcp_from_grasp(base_T_cam @ gg.poses()[0], gg.depths[0])
+
+points (N, 3) in metres and colours (N, 3) in [0, 1] are in the camera frame (OpenCV: x right,
+y down, z forward); `lims` crops in that frame, like the SDK's. Grasps come back in the camera
+frame, best first: move them with `gg.transform(base_T_cam)`, and execute one at the TCP pose
+`base_T_tcp_from_grasp` gives (robots/gripper.py states the TCP <-> grasp frame transform).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dyngrasp.config import PerceptionConfig
+from dyngrasp.exceptions import PerceptionInputError
+from dyngrasp.grasp import GraspGroup
+from dyngrasp.perception.analytic import AnalyticDetector
+from dyngrasp.perception.cloud import PointCloud, crop, voxel_downsample
+
+
+class GraspDetector:
+    """Dense 7-DoF grasps from a single-view cloud. `analytic` until the learned module lands."""
+
+    def __init__(self, cfg: PerceptionConfig | None = None, detector: str = "analytic", seed: int = 0):
+        self.cfg = cfg or PerceptionConfig()
+        if detector != "analytic":
+            raise NotImplementedError(
+                f"detector {detector!r} arrives with the learned geometry module; use 'analytic'")
+        self.detector = AnalyticDetector(self.cfg.analytic, self.cfg.gripper, seed=seed)
+
+    def get_grasp(self, points: np.ndarray, colors: np.ndarray | None = None, lims=None,
+                  region_mask: np.ndarray | None = None, approach: np.ndarray | None = None,
+                  approach_thresh: float | None = None, dense: bool = False,
+                  collision_detection: bool = True) -> tuple[GraspGroup, PointCloud]:
+        """(grasps, the voxelised cloud they were found on). dense=True keeps every grasp NMS
+        leaves instead of the top 100; approach_thresh (rad) needs approach."""
+        points = np.asarray(points, dtype=np.float32)
+        if points.ndim != 2 or points.shape[1] != 3 or len(points) == 0:
+            raise PerceptionInputError(f"points must be a non-empty (N, 3) array, got {points.shape}")
+        colors = np.zeros_like(points) if colors is None else np.asarray(colors, np.float32)
+        if colors.shape != points.shape:
+            raise PerceptionInputError(f"colors must match points {points.shape}, got {colors.shape}")
+        if approach_thresh is not None and approach is None:
+            raise PerceptionInputError("approach_thresh needs an approach direction")
+        keep = np.isfinite(points).all(axis=1)
+        if region_mask is not None:
+            region_mask = np.asarray(region_mask, dtype=bool)
+            if region_mask.shape != (len(points),):
+                raise PerceptionInputError(
+                    f"region_mask must be one bool per point ({len(points)}), got {region_mask.shape}")
+        cloud = PointCloud(points[keep], colors[keep], {"invalid": int((~keep).sum())})
+        region = None if region_mask is None else region_mask[keep]
+        if lims is not None:
+            p = cloud.points
+            inside = ((p >= np.array(lims[0::2])) & (p <= np.array(lims[1::2]))).all(axis=1)
+            region = None if region is None else region[inside]
+            cloud = crop(cloud, tuple(lims))
+        if region is not None:
+            # Voxels mix points, so steer seeds with the region of each voxel's nearest point.
+            from scipy.spatial import cKDTree
+
+            vox = voxel_downsample(cloud, self.cfg.voxel_m)
+            region = region[cKDTree(cloud.points).query(vox.points)[1]]
+            cloud = vox
+        else:
+            cloud = voxel_downsample(cloud, self.cfg.voxel_m)
+        gg, _ = self.detector.get_grasp(cloud.points, cloud.colors, approach, approach_thresh,
+                                        region, collision_detection, None if dense else -1)
+        return gg, cloud
