@@ -19,3 +19,7 @@ class IKError(DyngraspError):
 
 class PerceptionInputError(DyngraspError):
     """An RGB-D frame or point cloud is empty or malformed; the message says which part."""
+
+
+class MessageError(DyngraspError):
+    """A wire message is malformed, truncated, of another version or not finite; it is dropped."""

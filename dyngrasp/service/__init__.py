@@ -1,0 +1,1 @@
+"""The Zenoh service: wire messages (this package grows nodes, key expressions and clients)."""

@@ -1,0 +1,181 @@
+"""Versioned binary wire messages for large data (docs/wire-format.md is the specification).
+
+Layout, all little-endian:
+    header  magic b"DGRP" | version u16 | type u16 | seq u64 | stamp_ns i64 | frame_id (u16 n + n bytes utf-8)
+    arrays  count u8, then per array: dtype u8 | ndim u8 | shape u32 x ndim | raw bytes (C order)
+Decoding checks every size, dtype and shape it can, and that float arrays are finite.
+"""
+
+from __future__ import annotations
+
+import struct
+from dataclasses import dataclass
+from enum import IntEnum
+from typing import ClassVar
+
+import numpy as np
+
+from dyngrasp.exceptions import MessageError
+
+MAGIC = b"DGRP"
+VERSION = 1
+_HEADER = struct.Struct("<4sHHQq")
+_DTYPES = {1: np.dtype("<f4"), 2: np.dtype("<f8"), 3: np.dtype("u1"), 4: np.dtype("<u2"),
+           5: np.dtype("<i8")}
+_CODES = {v: k for k, v in _DTYPES.items()}
+
+
+class MessageType(IntEnum):
+    RGBD = 1
+    GRASPS = 2
+    ROBOT_STATE = 3
+    JOINT_COMMAND = 4
+
+
+@dataclass(frozen=True)
+class Header:
+    type: MessageType
+    seq: int
+    stamp_ns: int
+    frame_id: str
+
+
+@dataclass(frozen=True)
+class _Body:
+    """A message body: named arrays with fixed dtypes and shapes (-1: any length)."""
+
+    TYPE: ClassVar[MessageType]
+    FIELDS: ClassVar[tuple[tuple[str, str, tuple[int, ...]], ...]]
+
+    @classmethod
+    def encoding(cls) -> str:
+        return f"application/octet-stream;dyngrasp.{cls.__name__}/v{VERSION}"
+
+
+@dataclass(frozen=True)
+class RgbdFrame(_Body):
+    """A wrist-camera frame: rgb (H, W, 3) u8, depth (H, W) f32 metres (0 = no return),
+    K (3, 3) f64 intrinsics, base_T_cam (4, 4) f64 camera pose at capture."""
+
+    rgb: np.ndarray
+    depth: np.ndarray
+    K: np.ndarray
+    base_T_cam: np.ndarray
+    TYPE: ClassVar[MessageType] = MessageType.RGBD
+    FIELDS = (("rgb", "u1", (-1, -1, 3)), ("depth", "<f4", (-1, -1)), ("K", "<f8", (3, 3)),
+              ("base_T_cam", "<f8", (4, 4)))
+
+
+@dataclass(frozen=True)
+class Grasps(_Body):
+    """Grasps (N, 17) f64 in graspnetAPI's layout, camera frame of the source frame; features
+    (N, C) f32; base_T_cam (4, 4) f64 of the source frame; timing [compute_ms] f64."""
+
+    grasps: np.ndarray
+    features: np.ndarray
+    base_T_cam: np.ndarray
+    timing: np.ndarray
+    TYPE: ClassVar[MessageType] = MessageType.GRASPS
+    FIELDS = (("grasps", "<f8", (-1, 17)), ("features", "<f4", (-1, -1)),
+              ("base_T_cam", "<f8", (4, 4)), ("timing", "<f8", (1,)))
+
+
+@dataclass(frozen=True)
+class RobotState(_Body):
+    """Measured joints q, qd (7,) f64 (rad, rad/s) and gripper [width_m] (1,) f64."""
+
+    q: np.ndarray
+    qd: np.ndarray
+    gripper: np.ndarray
+    TYPE: ClassVar[MessageType] = MessageType.ROBOT_STATE
+    FIELDS = (("q", "<f8", (7,)), ("qd", "<f8", (7,)), ("gripper", "<f8", (1,)))
+
+
+@dataclass(frozen=True)
+class JointCommand(_Body):
+    """Commanded q, qd, qdd (7,) f64 for the next servo period, and gripper [width_m] (1,) f64."""
+
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    gripper: np.ndarray
+    TYPE: ClassVar[MessageType] = MessageType.JOINT_COMMAND
+    FIELDS = (("q", "<f8", (7,)), ("qd", "<f8", (7,)), ("qdd", "<f8", (7,)), ("gripper", "<f8", (1,)))
+
+
+BODIES: dict[MessageType, type[_Body]] = {b.TYPE: b for b in (RgbdFrame, Grasps, RobotState, JointCommand)}
+
+
+def _check(cls: type[_Body], name: str, arr: np.ndarray, dtype: str, shape: tuple[int, ...]) -> None:
+    if arr.dtype != np.dtype(dtype):
+        raise MessageError(f"{cls.__name__}.{name}: dtype {arr.dtype}, expected {np.dtype(dtype)}")
+    if arr.ndim != len(shape) or any(s not in (-1, n) for s, n in zip(shape, arr.shape)):
+        raise MessageError(f"{cls.__name__}.{name}: shape {arr.shape}, expected {shape} (-1: any)")
+    if arr.dtype.kind == "f" and not np.isfinite(arr).all():
+        raise MessageError(f"{cls.__name__}.{name}: contains NaN or inf")
+
+
+def encode(body: _Body, seq: int, stamp_ns: int, frame_id: str = "") -> bytes:
+    """Bytes of one message; the arrays are validated and cast to their wire dtypes."""
+    fid = frame_id.encode("utf-8")
+    if len(fid) > 0xFFFF:
+        raise MessageError("frame_id longer than 65535 bytes")
+    parts = [_HEADER.pack(MAGIC, VERSION, int(body.TYPE), seq, stamp_ns), struct.pack("<H", len(fid)),
+             fid, struct.pack("<B", len(body.FIELDS))]
+    for name, dtype, shape in body.FIELDS:
+        arr = np.ascontiguousarray(np.asarray(getattr(body, name)), dtype=np.dtype(dtype))
+        _check(type(body), name, arr, dtype, shape)
+        parts.append(struct.pack(f"<BB{arr.ndim}I", _CODES[arr.dtype], arr.ndim, *arr.shape))
+        parts.append(arr.tobytes())
+    return b"".join(parts)
+
+
+def decode(data: bytes) -> tuple[Header, _Body]:
+    """(header, body) of a message; MessageError names what is wrong with a bad one."""
+    view = memoryview(data)
+    if len(view) < _HEADER.size + 3:
+        raise MessageError(f"truncated: {len(view)} bytes is shorter than a header")
+    magic, version, mtype, seq, stamp_ns = _HEADER.unpack_from(view, 0)
+    if magic != MAGIC:
+        raise MessageError(f"not a dyngrasp message (magic {bytes(magic)!r})")
+    if version != VERSION:
+        raise MessageError(f"wire version {version}, this build reads {VERSION}")
+    if mtype not in {int(t) for t in BODIES}:
+        raise MessageError(f"unknown message type {mtype}")
+    cls = BODIES[MessageType(mtype)]
+    off = _HEADER.size
+    (n_fid,) = struct.unpack_from("<H", view, off)
+    off += 2
+    if off + n_fid + 1 > len(view):
+        raise MessageError("truncated in frame_id")
+    try:
+        frame_id = bytes(view[off:off + n_fid]).decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise MessageError(f"frame_id is not utf-8: {err}") from None
+    off += n_fid
+    (count,) = struct.unpack_from("<B", view, off)
+    off += 1
+    if count != len(cls.FIELDS):
+        raise MessageError(f"{cls.__name__}: {count} arrays, expected {len(cls.FIELDS)}")
+    arrays = {}
+    for name, dtype, shape in cls.FIELDS:
+        if off + 2 > len(view):
+            raise MessageError(f"truncated before {cls.__name__}.{name}")
+        code, ndim = struct.unpack_from("<BB", view, off)
+        off += 2
+        if code not in _DTYPES or off + 4 * ndim > len(view):
+            raise MessageError(f"{cls.__name__}.{name}: bad dtype code {code} or truncated shape")
+        dims = struct.unpack_from(f"<{ndim}I", view, off)
+        off += 4 * ndim
+        dt = _DTYPES[code]
+        nbytes = int(np.prod(dims, dtype=np.int64)) * dt.itemsize
+        if off + nbytes > len(view):
+            raise MessageError(f"truncated in {cls.__name__}.{name}: needs {nbytes} bytes, "
+                               f"{len(view) - off} left")
+        arr = np.frombuffer(view[off:off + nbytes], dtype=dt).reshape(dims).copy()
+        off += nbytes
+        _check(cls, name, arr, dtype, shape)
+        arrays[name] = arr
+    if off != len(view):
+        raise MessageError(f"{len(view) - off} trailing bytes after {cls.__name__}")
+    return Header(MessageType(mtype), seq, stamp_ns, frame_id), cls(**arrays)

@@ -1,0 +1,56 @@
+import numpy as np
+import pytest
+
+from dyngrasp.exceptions import MessageError
+from dyngrasp.service.messages import (Grasps, JointCommand, MessageType, RgbdFrame, RobotState,
+                                       decode, encode)
+
+
+def frame():
+    rng = np.random.default_rng(0)
+    return RgbdFrame(rng.integers(0, 255, (24, 32, 3), dtype=np.uint8),
+                     rng.random((24, 32), dtype=np.float32), np.eye(3), np.eye(4))
+
+
+def test_round_trips_keep_every_array():
+    for body in (frame(),
+                 Grasps(np.ones((5, 17)), np.zeros((5, 15), np.float32), np.eye(4), np.array([12.5])),
+                 Grasps(np.zeros((0, 17)), np.zeros((0, 15), np.float32), np.eye(4), np.array([1.0])),
+                 RobotState(np.arange(7.0), np.zeros(7), np.array([0.085])),
+                 JointCommand(np.arange(7.0), np.zeros(7), np.zeros(7), np.array([0.0]))):
+        header, out = decode(encode(body, seq=42, stamp_ns=123_456_789, frame_id="wrist_cam"))
+        assert header.type is body.TYPE and header.seq == 42 and header.stamp_ns == 123_456_789
+        assert header.frame_id == "wrist_cam"
+        for name, _, _ in body.FIELDS:
+            np.testing.assert_array_equal(getattr(out, name), getattr(body, name))
+    assert RgbdFrame.encoding() == "application/octet-stream;dyngrasp.RgbdFrame/v1"
+
+
+@pytest.mark.parametrize("corrupt,msg", [
+    (lambda b: b[:10], "truncated"),
+    (lambda b: b[:-5], "truncated"),
+    (lambda b: b + b"x", "trailing"),
+    (lambda b: b"XXXX" + b[4:], "magic"),
+    (lambda b: b[:4] + (2).to_bytes(2, "little") + b[6:], "version 2"),
+    (lambda b: b[:6] + (99).to_bytes(2, "little") + b[8:], "unknown message type"),
+])
+def test_bad_bytes_are_refused_with_a_reason(corrupt, msg):
+    with pytest.raises(MessageError, match=msg):
+        decode(corrupt(encode(frame(), 1, 2)))
+
+
+def test_non_finite_and_misshapen_arrays_are_refused():
+    bad = RobotState(np.full(7, np.nan), np.zeros(7), np.array([0.0]))
+    with pytest.raises(MessageError, match="NaN"):
+        encode(bad, 1, 2)
+    with pytest.raises(MessageError, match=r"RgbdFrame.K: shape"):
+        encode(RgbdFrame(frame().rgb, frame().depth, np.eye(4), np.eye(4)), 1, 2)
+    # A NaN smuggled into the bytes is caught on decoding too.
+    raw = bytearray(encode(RobotState(np.zeros(7), np.zeros(7), np.array([0.0])), 1, 2))
+    raw[-8:] = np.array([np.nan]).tobytes()
+    with pytest.raises(MessageError, match="gripper: contains NaN"):
+        decode(bytes(raw))
+
+
+def test_message_types_are_stable_numbers():
+    assert [int(t) for t in MessageType] == [1, 2, 3, 4]
