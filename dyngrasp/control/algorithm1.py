@@ -121,7 +121,7 @@ class DynamicGraspController:
             return g, result.features
         approach_z = g.rotation_matrices[:, 2, 0]
         ok = approach_z <= -np.cos(np.radians(self.cfg.max_approach_tilt_deg))
-        ok &= np.array([self.region.contains(t) for t in g.translations])
+        ok &= self.region.inside(g.translations)
         return g[ok], result.features[ok]
 
     def on_perception(self, result: PerceptionResult, now_s: float,

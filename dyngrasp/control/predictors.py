@@ -101,21 +101,26 @@ class KalmanPredictor:
         kf.P = np.diag(np.concatenate([r, np.full(4 * (self.order - 1), 0.3 ** 2)]))
         self.kf, self.stamp_s = kf, stamp_s
 
-    def _transition(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        """F and Q for a step of dt seconds (state ordered [p, v(, a)] blocks of 4)."""
+    def _F(self, dt: float) -> np.ndarray:
+        """State transition over dt seconds (state ordered [p, v(, a)] blocks of 4)."""
         k = self.order
         F = np.eye(4 * k)
         F[:4, 4:8] = dt * np.eye(4)
         if k == 3:
             F[:4, 8:12] = 0.5 * dt * dt * np.eye(4)
             F[4:8, 8:12] = dt * np.eye(4)
+        return F
+
+    def _Q(self, dt: float) -> np.ndarray:
+        """Process noise over dt seconds, one white-noise block per axis."""
+        k = self.order
         noise = np.array([self.cfg.accel_noise] * 3 + [self.cfg.yaw_accel_noise]) ** 2
         Q = np.zeros((4 * k, 4 * k))
         for axis in range(4):
             q = Q_discrete_white_noise(dim=k, dt=max(dt, 1e-6), var=noise[axis])
             idx = [axis + 4 * j for j in range(k)]
             Q[np.ix_(idx, idx)] = q
-        return F, Q
+        return Q
 
     def update(self, stamp_s: float, position: np.ndarray, yaw: float) -> bool:
         if self.kf is None:
@@ -124,8 +129,8 @@ class KalmanPredictor:
         kf = self.kf
         yaw = unwrap_half_turn(yaw, float(kf.x[3]))
         z = np.append(np.asarray(position, dtype=float), yaw)
-        F, Q = self._transition(stamp_s - self.stamp_s)
-        kf.predict(F=F, Q=Q)
+        dt = stamp_s - self.stamp_s
+        kf.predict(F=self._F(dt), Q=self._Q(dt))
         self.stamp_s = stamp_s
         y = z - kf.H @ kf.x
         S = kf.H @ kf.P @ kf.H.T + kf.R
@@ -143,8 +148,7 @@ class KalmanPredictor:
 
     def predict(self, at_s: float) -> Prediction:
         kf = self.kf
-        F, _ = self._transition(at_s - self.stamp_s)
-        x = F @ kf.x
+        x = self._F(at_s - self.stamp_s) @ kf.x
         return Prediction(x[:3].copy(), float(x[3]), x[4:7].copy(), float(x[7]))
 
 

@@ -56,7 +56,11 @@ class WorkspaceBox:
         return clamped, clamped != p_base
 
     def contains(self, p_base: np.ndarray) -> bool:
-        return bool((p_base >= self.lo).all() and (p_base <= self.hi).all())
+        return bool(self.inside(p_base))
+
+    def inside(self, points_base: np.ndarray) -> np.ndarray:
+        """True per point ((..., 3), base frame) inside the box."""
+        return ((points_base >= self.lo) & (points_base <= self.hi)).all(axis=-1)
 
 
 def scale_uniformly(v: np.ndarray, v_max: np.ndarray) -> np.ndarray:

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dyngrasp.config import CellConfig, WorkspaceConfig
+from dyngrasp.config import CellConfig, WorkspaceConfig, parse_config
 from dyngrasp.control.algorithm1 import DynamicGraspController, Event, State
 from dyngrasp.control.predictors import make_predictor
 from dyngrasp.control.safety import ServoStatus, WorkspaceBox
@@ -233,8 +233,6 @@ class CatchEpisode:
 
 def with_overrides(cfg: CellConfig, **kw) -> CellConfig:
     """A copy of cfg with the harness flags applied, validated like a file."""
-    from dyngrasp.config import parse_config
-
     d = cfg.model_dump()
     fish, ctrl = d["sim"]["fish"], d["controller"]
     for key in ("count", "speed_scale", "friction"):
@@ -292,8 +290,6 @@ def run_catch(cfg: CellConfig, episodes: int, seed: int, time_limit_s: float,
 
 def replay(path: Path) -> dict:
     """Rerun one saved episode from its config file."""
-    from dyngrasp.config import parse_config
-
     d = json.loads(Path(path).read_text())
     cfg = parse_config(d["cell"], source=str(path))
     return run_catch(cfg, 1, int(d["seed"]), float(d["time_limit_s"]))

@@ -66,18 +66,24 @@ def cloud_from_rgbd(rgb: np.ndarray, depth: np.ndarray, K: np.ndarray,
     return PointCloud(pts.astype(np.float32), colors, dropped)
 
 
-def crop(cloud: PointCloud, lims: tuple[float, float, float, float, float, float],
-         frame_T_cam: np.ndarray | None = None) -> PointCloud:
-    """Keep the points inside lims = (xmin, xmax, ymin, ymax, zmin, zmax), stated in the frame
-    that frame_T_cam maps to (the camera frame itself when None, as AnyGrasp's `lims`)."""
+def lims_mask(points: np.ndarray, lims, frame_T_cam: np.ndarray | None = None) -> np.ndarray:
+    """(N,) True for the points inside lims = (xmin, xmax, ymin, ymax, zmin, zmax), stated in
+    the frame that frame_T_cam maps to (the camera frame itself when None)."""
+    if len(lims) != 6 or any(lo >= hi for lo, hi in zip(lims[0::2], lims[1::2])):
+        raise PerceptionInputError(f"lims must be (xmin, xmax, ymin, ymax, zmin, zmax), got {lims}")
     lo = np.array(lims[0::2], dtype=np.float32)
     hi = np.array(lims[1::2], dtype=np.float32)
-    if len(lims) != 6 or (lo >= hi).any():
-        raise PerceptionInputError(f"lims must be (xmin, xmax, ymin, ymax, zmin, zmax), got {lims}")
-    p = cloud.points
+    p = points
     if frame_T_cam is not None:
         p = p @ frame_T_cam[:3, :3].T.astype(np.float32) + frame_T_cam[:3, 3].astype(np.float32)
-    mask = ((p >= lo) & (p <= hi)).all(axis=1)
+    return ((p >= lo) & (p <= hi)).all(axis=1)
+
+
+def crop(cloud: PointCloud, lims: tuple[float, float, float, float, float, float],
+         frame_T_cam: np.ndarray | None = None, mask: np.ndarray | None = None) -> PointCloud:
+    """Keep the points inside lims (see lims_mask; the camera frame by default, as AnyGrasp's
+    `lims`). mask: the lims_mask already computed for this cloud."""
+    mask = lims_mask(cloud.points, lims, frame_T_cam) if mask is None else mask
     out = cloud.select(mask)
     out.dropped["outside_lims"] = int((~mask).sum())
     return out

@@ -13,12 +13,13 @@ frame, best first: move them with `gg.transform(base_T_cam)`, and execute one at
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from dyngrasp.config import PerceptionConfig
 from dyngrasp.exceptions import PerceptionInputError
 from dyngrasp.grasp import GraspGroup
 from dyngrasp.perception.analytic import AnalyticDetector
-from dyngrasp.perception.cloud import PointCloud, crop, voxel_downsample
+from dyngrasp.perception.cloud import PointCloud, crop, lims_mask, voxel_downsample
 
 
 class GraspDetector:
@@ -54,14 +55,11 @@ class GraspDetector:
         cloud = PointCloud(points[keep], colors[keep], {"invalid": int((~keep).sum())})
         region = None if region_mask is None else region_mask[keep]
         if lims is not None:
-            p = cloud.points
-            inside = ((p >= np.array(lims[0::2])) & (p <= np.array(lims[1::2]))).all(axis=1)
+            inside = lims_mask(cloud.points, lims)
             region = None if region is None else region[inside]
-            cloud = crop(cloud, tuple(lims))
+            cloud = crop(cloud, tuple(lims), mask=inside)
         if region is not None:
             # Voxels mix points, so steer seeds with the region of each voxel's nearest point.
-            from scipy.spatial import cKDTree
-
             vox = voxel_downsample(cloud, self.cfg.voxel_m)
             region = region[cKDTree(cloud.points).query(vox.points)[1]]
             cloud = vox
