@@ -17,7 +17,7 @@ from dyngrasp.config import ControllerConfig, GripperConfig
 from dyngrasp.control.predictors import Prediction, Predictor, unwrap_half_turn
 from dyngrasp.control.safety import WorkspaceBox
 from dyngrasp.control.trackers import Tracker
-from dyngrasp.geometry import make_T, rotation_angle, tool_yaw, top_down_R
+from dyngrasp.geometry import make_T, rot_z, rotation_angle, tool_yaw, top_down_R
 from dyngrasp.perception.base import PerceptionResult
 from robots.gripper import base_T_tcp_from_grasp
 
@@ -163,13 +163,14 @@ class DynamicGraspController:
                        base_T_tcp_pred=base_T_tcp_pred)
             self._set_grasp_goal(now_s)
         else:
-            goal = pregrasp_pose(base_T_tcp_pred, self.cfg.pregrasp_distance_m)  # line 24
-            self.goal = MotionGoal(goal, self._prediction_twist())
+            self._set_pregrasp_goal(base_T_tcp_pred)                      # line 24
 
     def _coast(self, now_s: float) -> None:
         """Target briefly unseen: keep following its prediction, never trigger on it."""
-        goal = pregrasp_pose(self._predicted_tcp(now_s + self.horizon_s),
-                             self.cfg.pregrasp_distance_m)
+        self._set_pregrasp_goal(self._predicted_tcp(now_s + self.horizon_s))
+
+    def _set_pregrasp_goal(self, base_T_tcp_pred: np.ndarray) -> None:
+        goal = pregrasp_pose(base_T_tcp_pred, self.cfg.pregrasp_distance_m)
         self.goal = MotionGoal(goal, self._prediction_twist())
 
     def _associate(self, grasps, features, stamp_s: float) -> int | None:
@@ -199,9 +200,7 @@ class DynamicGraspController:
         tcp = base_T_tcp_from_grasp(grasp, self.target_depth)
         # Keep the grasp's tilt, turn it to the predicted yaw.
         tcp_yaw = tool_yaw(tcp[:3, :3])
-        c, s = np.cos(pred.yaw - tcp_yaw), np.sin(pred.yaw - tcp_yaw)
-        Rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-        tcp[:3, :3] = Rz @ tcp[:3, :3]
+        tcp[:3, :3] = rot_z(pred.yaw - tcp_yaw) @ tcp[:3, :3]
         return tcp
 
     def _prediction_twist(self) -> np.ndarray:

@@ -10,8 +10,6 @@ import time
 import numpy as np
 
 from dyngrasp.config import CameraConfig, PerceptionConfig
-from dyngrasp.geometry import inv_T
-from dyngrasp.grasp import GraspGroup
 from dyngrasp.perception.analytic import AnalyticDetector
 from dyngrasp.perception.base import PerceptionResult
 from dyngrasp.perception.cloud import cloud_from_rgbd, crop, voxel_downsample
@@ -36,8 +34,7 @@ class AnalyticPerception:
         cloud = cloud_from_rgbd(frame.rgb, frame.depth, frame.K, near, self.camera.max_range_m)
         cloud = voxel_downsample(crop(cloud, self.cfg.lims_base, frame.base_T_cam), self.cfg.voxel_m)
         t1 = time.perf_counter()
-        cam_T_base = inv_T(frame.base_T_cam)
-        down_cam = cam_T_base[:3, :3] @ np.array([0.0, 0.0, -1.0])
+        down_cam = frame.base_T_cam[:3, :3].T @ np.array([0.0, 0.0, -1.0])
         grasps, colours = self.detector.get_grasp(
             cloud.points, cloud.colors, approach=down_cam,
             approach_thresh=np.radians(self.cfg.approach_thresh_deg))
@@ -46,5 +43,4 @@ class AnalyticPerception:
         t2 = time.perf_counter()
         self.last_stats = {"cloud_ms": 1e3 * (t1 - t0), "detection_ms": 1e3 * (t2 - t1),
                            "points": float(len(cloud))}
-        return PerceptionResult(grasps if len(grasps) else GraspGroup(), features, frame.stamp_ns,
-                                frame.base_T_cam.copy(), t2 - t0)
+        return PerceptionResult(grasps, features, frame.stamp_ns, frame.base_T_cam.copy(), t2 - t0)
