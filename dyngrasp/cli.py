@@ -3,14 +3,20 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+
+# Offscreen GL rendering of the wrist camera where it exists (the ray-cast fallback differs).
+os.environ.setdefault("MUJOCO_GL", "egl")
 
 from dyngrasp.config import load_config
 from dyngrasp.exceptions import DyngraspError
 
 EPILOG = """examples:
-  dyngrasp bench motion --json
-  dyngrasp demo --seed 3
+  dyngrasp demo                      # the cell as three processes over Zenoh
+  dyngrasp eval catch --episodes 5 --fish 8 --json
+  dyngrasp status                    # of a running cell
+  dyngrasp call controller/cmd/stop
 """
 
 
@@ -55,11 +61,98 @@ def _eval_catch(args: argparse.Namespace) -> int:
     return 0
 
 
-def _demo(args: argparse.Namespace) -> int:
-    from dyngrasp.demo import run_demo
+def _cell(args: argparse.Namespace):
+    from dyngrasp.eval.catch import with_overrides
 
-    return run_demo(load_config(args.config), seed=args.seed, duration_s=args.duration,
-                    fish=args.fish)
+    return with_overrides(load_config(args.config), endpoint=getattr(args, "endpoint", None),
+                          count=getattr(args, "fish", None),
+                          perception=getattr(args, "perception", None),
+                          tracker=getattr(args, "tracker", None),
+                          predictor=getattr(args, "predictor", None))
+
+
+def _demo(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from dyngrasp.eval.reporting import emit
+    from dyngrasp.service.demo import run_demo
+
+    result = run_demo(_cell(args), args.episodes, args.seed, args.time_limit, Path(args.out),
+                      realtime=not args.no_realtime)
+    if not args.json:
+        result = {k: v for k, v in result.items() if k != "per_episode"}
+    emit(result, args.json, "dyngrasp demo")
+    return 0
+
+
+def _sim(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from dyngrasp.service.runner import serve
+    from dyngrasp.service.sim_node import SimNode
+
+    cfg = _cell(args)
+
+    def run(node: SimNode):
+        if args.wait_for:
+            node.wait_for(args.wait_for.split(","), timeout_s=120)
+        node.run(args.episodes, args.seed, args.time_limit, Path(args.report) if args.report else None)
+        return 0
+
+    return serve(cfg, "sim", lambda s: SimNode(cfg, s, realtime=not args.no_realtime), run, listen=True)
+
+
+def _perceive(args: argparse.Namespace) -> int:
+    from dyngrasp.service.perceive_node import PerceiveNode
+    from dyngrasp.service.runner import serve
+
+    cfg = _cell(args)
+    return serve(cfg, "perceive", lambda s: PerceiveNode(cfg, s), lambda n: n.run() or 0)
+
+
+def _control(args: argparse.Namespace) -> int:
+    from dyngrasp.service.control_node import ControlNode
+    from dyngrasp.service.runner import serve
+
+    cfg = _cell(args)
+    return serve(cfg, "control", lambda s: ControlNode(cfg, s), lambda n: n.run() or 0)
+
+
+def _client(args: argparse.Namespace):
+    from dyngrasp.service.client import CellClient
+
+    cfg = _cell(args)
+    return CellClient(cfg.service, cfg.name)
+
+
+def _echo(args: argparse.Namespace) -> int:
+    from dyngrasp.service.client import describe
+
+    with _client(args) as cell:
+        n = 0
+        for payload in cell.samples(args.key, args.count, args.timeout):
+            print(describe(payload), flush=True)
+            n += 1
+    if n == 0:
+        raise DyngraspError(f"nothing published on {args.key} within {args.timeout} s")
+    return 0
+
+
+def _status(args: argparse.Namespace) -> int:
+    import json
+
+    with _client(args) as cell:
+        print(json.dumps(cell.status(args.timeout), indent=None if args.json else 1))
+    return 0
+
+
+def _call(args: argparse.Namespace) -> int:
+    import json
+
+    payload = json.loads(args.payload) if args.payload else None
+    with _client(args) as cell:
+        print(json.dumps(cell.call(args.key, payload, args.timeout)))
+    return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -115,14 +208,71 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--json", action="store_true", help="print one JSON object last")
     c.set_defaults(func=_eval_catch)
 
-    demo = sub.add_parser("demo", help="the main job: fish catching in the simulated cell",
-                          epilog="example:\n  dyngrasp demo --seed 3",
-                          formatter_class=argparse.RawDescriptionHelpFormatter)
-    demo.add_argument("--config")
-    demo.add_argument("--seed", type=int, default=0)
-    demo.add_argument("--duration", type=float, default=60.0, help="simulated seconds at most")
+    def cell_args(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--config", help="cell config YAML (default: configs' defaults)")
+        p.add_argument("--endpoint", help="Zenoh endpoint of the cell (config: tcp/127.0.0.1:7447)")
+
+    def node(name: str, help_: str, example: str) -> argparse.ArgumentParser:
+        p = sub.add_parser(name, help=help_, epilog=f"example:\n  {example}",
+                           formatter_class=argparse.RawDescriptionHelpFormatter)
+        cell_args(p)
+        return p
+
+    demo = node("demo", "the main job: fish catching by the cell's three processes over Zenoh",
+                "dyngrasp demo --episodes 2 --fish 3 --seed 0 --json")
+    demo.add_argument("--episodes", type=int, default=1)
+    demo.add_argument("--seed", type=int, default=0, help="episode k uses seed + k")
     demo.add_argument("--fish", type=int, default=3, help="fish in the tank")
+    demo.add_argument("--time-limit", type=float, default=60.0, help="simulated seconds per episode")
+    demo.add_argument("--perception", choices=["oracle", "analytic"], default=None)
+    demo.add_argument("--tracker", choices=["nearest", "association"], default=None)
+    demo.add_argument("--predictor", choices=["momentum", "kalman"], default=None)
+    demo.add_argument("--no-realtime", action="store_true", help="run the sim as fast as it can")
+    demo.add_argument("--out", default="runs/demo", help="where the cell config and report go")
+    demo.add_argument("--json", action="store_true", help="print one JSON object last")
     demo.set_defaults(func=_demo)
+
+    sim = node("sim", "the robot process: the simulated tank, its camera and the robot's watchdog",
+               "dyngrasp sim --episodes 1 --fish 3 --wait-for control,perceive")
+    sim.add_argument("--episodes", type=int, default=1)
+    sim.add_argument("--seed", type=int, default=0)
+    sim.add_argument("--fish", type=int, default=None)
+    sim.add_argument("--time-limit", type=float, default=180.0, help="simulated seconds per episode")
+    sim.add_argument("--report", help="write the episodes' figures here (JSON)")
+    sim.add_argument("--wait-for", default="", help="comma-separated nodes to wait for first")
+    sim.add_argument("--no-realtime", action="store_true", help="run as fast as it can")
+    sim.set_defaults(func=_sim)
+
+    perceive = node("perceive", "the perception node: newest wrist frame in, grasps out",
+                    "dyngrasp perceive --perception analytic")
+    perceive.add_argument("--perception", choices=["oracle", "analytic"], default=None)
+    perceive.set_defaults(func=_perceive)
+
+    control = node("control", "the controller daemon: Algorithm 1 and the servo loop",
+                   "dyngrasp control --predictor kalman")
+    control.add_argument("--tracker", choices=["nearest", "association"], default=None)
+    control.add_argument("--predictor", choices=["momentum", "kalman"], default=None)
+    control.set_defaults(func=_control)
+
+    echo = node("echo", "print what is published on a key (any dyngrasp message, decoded)",
+                "dyngrasp echo robot/state --count 3")
+    echo.add_argument("key", help="a key expression, absolute or relative to dyngrasp/<robot>/")
+    echo.add_argument("--count", type=int, default=10)
+    echo.add_argument("--timeout", type=float, default=5.0)
+    echo.set_defaults(func=_echo)
+
+    status = node("status", "the controller's status (state, counters, input health, servo)",
+                  "dyngrasp status --json")
+    status.add_argument("--timeout", type=float, default=3.0)
+    status.add_argument("--json", action="store_true", help="one line of JSON")
+    status.set_defaults(func=_status)
+
+    call = node("call", "query a controller queryable: a command or the config",
+                "dyngrasp call controller/config --payload '{\"trigger_angle_deg\": 15}'")
+    call.add_argument("key", help="controller/cmd/{activate,deactivate,home,stop} or controller/config")
+    call.add_argument("--payload", help="JSON body (controller/config: fields to set)")
+    call.add_argument("--timeout", type=float, default=3.0)
+    call.set_defaults(func=_call)
     return parser
 
 

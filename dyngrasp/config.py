@@ -275,6 +275,20 @@ class PerceptionConfig(_Section):
     analytic: AnalyticDetectorConfig = AnalyticDetectorConfig()
 
 
+class ServiceConfig(_Section):
+    """The cell over Zenoh: endpoints, rates and the staleness limits of every input."""
+
+    endpoint: str = Field("tcp/127.0.0.1:7447", pattern=r"^(tcp|udp|tls|quic)/.+:\d+$",
+                          description="Where the robot process listens; every other node connects here.")
+    camera: str = Field("wrist", pattern=r"^[A-Za-z0-9_\-]+$", description="Camera name in key expressions.")
+    state_rate_hz: float = Field(500.0, ge=250, le=2000, description="Robot state publish rate.")
+    command_stale_s: float = Field(0.05, gt=0, le=1, description="Robot holds when commands are older.")
+    perception_stale_s: float = Field(0.2, gt=0, le=5, description="Controller stops approaching after.")
+    robot_stale_s: float = Field(0.1, gt=0, le=5, description="Controller stops commanding after.")
+    status_rate_hz: float = Field(5.0, ge=1, le=100, description="controller/status publish rate.")
+    liveliness_lease_ms: int = Field(1000, ge=100, le=60000, description="Zenoh lease: how fast a dead node is seen.")
+
+
 class CellConfig(_Section):
     """One robot cell: robot, simulated world and motion stack."""
 
@@ -286,6 +300,7 @@ class CellConfig(_Section):
     servo: ServoConfig = ServoConfig()
     controller: ControllerConfig = ControllerConfig()
     perception: PerceptionConfig = PerceptionConfig()
+    service: ServiceConfig = ServiceConfig()
 
 
 def _format_errors(source: str, err: ValidationError) -> str:

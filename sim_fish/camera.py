@@ -3,29 +3,17 @@
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
 from dyngrasp.config import CameraConfig, CameraNoiseConfig
+from dyngrasp.perception.frame import RGBDFrame
 from sim_fish.noise import L515Noise
 from sim_fish.scene import WATER_GROUP
 
 # MuJoCo cameras look along -z with y up; OpenCV looks along +z with y down.
 MJCAM_R_CVCAM = np.diag([1.0, -1.0, -1.0])
-
-
-@dataclass(frozen=True)
-class RGBDFrame:
-    """One wrist-camera frame. depth is planar z (m, 0 = no return), OpenCV camera frame."""
-
-    rgb: np.ndarray          # HxWx3 uint8
-    depth: np.ndarray        # HxW float32 (m)
-    K: np.ndarray            # 3x3 intrinsics (pixels)
-    base_T_cam: np.ndarray   # 4x4 camera pose at capture (from the joint encoders)
-    stamp_ns: int
-    camera: str = "wrist"
 
 
 def intrinsics(cfg: CameraConfig) -> np.ndarray:

@@ -50,3 +50,23 @@ class GroundTruth:
     def segmentation_geom_ids(self) -> dict[int, int]:
         """fish id -> its body geom id (to read segmentation images)."""
         return {i: int(g) for i, g in enumerate(self._school.geom_ids)}
+
+
+def truth_to_json(fish: list[FishState]) -> list[dict]:
+    """Fish states as JSON-ready dicts (what the sim publishes for `oracle` perception)."""
+    return [{"fish_id": f.fish_id, "shape": f.shape, "half_size": list(f.half_size),
+             "world_T_fish": f.world_T_fish.tolist(), "velocity": f.velocity.tolist(),
+             "yaw_rate": f.yaw_rate, "submerged": f.submerged, "caught": f.caught} for f in fish]
+
+
+class TruthSnapshot:
+    """Ground truth received over the wire, read like `GroundTruth` (oracle baselines only)."""
+
+    def __init__(self, fish: list[dict]):
+        self._fish = [FishState(int(d["fish_id"]), str(d["shape"]), tuple(d["half_size"]),
+                                np.asarray(d["world_T_fish"], dtype=float),
+                                np.asarray(d["velocity"], dtype=float), float(d["yaw_rate"]),
+                                float(d["submerged"]), bool(d["caught"])) for d in fish]
+
+    def fish(self) -> list[FishState]:
+        return self._fish

@@ -34,7 +34,7 @@ class State(Enum):
 class Event:
     """Something the controller did, for logs, status and the evaluation harness."""
 
-    kind: str          # track_started, lost, attempt_started, gripper_closed, missed, released
+    kind: str  # track_started, lost, attempt_started, gripper_closed, missed, released, aborted
     time_s: float
     data: dict = field(default_factory=dict)
 
@@ -112,6 +112,20 @@ class DynamicGraspController:
         self._enter(State.READY, now_s)
         self.goal = MotionGoal(self.base_T_ready.copy(), np.zeros(6))
 
+    def abort(self, now_s: float, reason: str) -> None:
+        """Give up whatever is under way and servo back to ready (the gripper is left as it is).
+
+        For the service: perception gone stale, robot restarted, `home` or `deactivate`."""
+        if self.state in (State.GRASPING, State.LIFTING, State.TRANSPORT):
+            self._emit("aborted", now_s, reason=reason, state=self.state.value)
+        self._closing = self._releasing = False
+        self._go_ready(now_s, reason)
+
+    def configure(self, cfg: ControllerConfig) -> None:
+        """Swap in validated parameters (the tracker and predictor keep theirs)."""
+        self.cfg = cfg
+        self.horizon_s = self.gripper_cfg.closing_time_s + cfg.descend_time_s
+
     # --- perception (lines 6-25) ------------------------------------------------------------
 
     def _usable(self, result: PerceptionResult):
@@ -137,7 +151,8 @@ class DynamicGraspController:
                 self._add(grasps, idx, stamp_s)
                 self._set_grasp_goal(now_s)
             return
-        if self.target is None:
+        new_track = self.target is None
+        if new_track:
             if len(grasps) == 0:
                 return
             idx = int(np.argmax(grasps.scores))          # line 12: best grasp, first frame
@@ -145,7 +160,6 @@ class DynamicGraspController:
             # wrist's, the predictor keeps it continuous from there.
             self._yaw_ref = tool_yaw(base_T_tcp_now[:3, :3])
             self.track_started_s = stamp_s
-            self._emit("track_started", now_s, stamp_s=stamp_s)
             self._enter(State.TRACKING, now_s)
         else:
             idx = self._associate(grasps, features, stamp_s)  # line 14
@@ -156,11 +170,14 @@ class DynamicGraspController:
                     self._coast(now_s)
                 return
         self._add(grasps, idx, stamp_s)
+        if new_track:
+            self._emit("track_started", now_s, stamp_s=stamp_s, target_xyz=self.target[:3, 3].tolist())
         base_T_tcp_pred = self._predicted_tcp(now_s + self.horizon_s)
         if trigger_reached(base_T_tcp_pred, base_T_tcp_now, self.cfg):  # line 18
             self._enter(State.GRASPING, now_s)
             self._emit("attempt_started", now_s, track_started_s=self.track_started_s,
-                       base_T_tcp_pred=base_T_tcp_pred)
+                       target_xyz=self.target[:3, 3].tolist(),
+                       tcp_goal_xyz=base_T_tcp_pred[:3, 3].tolist())
             self._set_grasp_goal(now_s)
         else:
             self._set_pregrasp_goal(base_T_tcp_pred)                      # line 24

@@ -13,7 +13,7 @@ from dyngrasp.config import CameraConfig, PerceptionConfig
 from dyngrasp.perception.analytic import AnalyticDetector
 from dyngrasp.perception.base import PerceptionResult
 from dyngrasp.perception.cloud import cloud_from_rgbd, crop, voxel_downsample
-from sim_fish.camera import RGBDFrame
+from dyngrasp.perception.frame import RGBDFrame
 
 FEATURE_DIM = 3 + 12   # mean colour between the fingers, then the pose (R row-major, t)
 

@@ -8,7 +8,7 @@ from typing import Protocol
 import numpy as np
 
 from dyngrasp.grasp import GraspGroup
-from sim_fish.camera import RGBDFrame
+from dyngrasp.perception.frame import RGBDFrame
 
 
 @dataclass(frozen=True)

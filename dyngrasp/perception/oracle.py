@@ -13,7 +13,7 @@ import numpy as np
 from dyngrasp.geometry import inv_T, make_T
 from dyngrasp.grasp import GraspGroup
 from dyngrasp.perception.base import PerceptionResult
-from sim_fish.camera import RGBDFrame
+from dyngrasp.perception.frame import RGBDFrame
 from sim_fish.scene import FISH_SHAPES
 from sim_fish.truth import GroundTruth
 

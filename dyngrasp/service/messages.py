@@ -179,3 +179,13 @@ def decode(data: bytes) -> tuple[Header, _Body]:
     if off != len(view):
         raise MessageError(f"{len(view) - off} trailing bytes after {cls.__name__}")
     return Header(MessageType(mtype), seq, stamp_ns, frame_id), cls(**arrays)
+
+
+def decoder(cls: type[_Body]):
+    """A decode function that accepts only messages of type cls: bytes -> (header, body)."""
+    def decode_only(data: bytes) -> tuple[Header, _Body]:
+        header, body = decode(data)
+        if not isinstance(body, cls):
+            raise MessageError(f"expected {cls.__name__}, got {type(body).__name__}")
+        return header, body
+    return decode_only

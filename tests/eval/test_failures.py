@@ -2,7 +2,8 @@
 
 import pytest
 
-from dyngrasp.eval.catch import FAILURE_CAUSES, Attempt, aggregate, classify_failure
+from dyngrasp.eval.catch import aggregate
+from dyngrasp.eval.referee import FAILURE_CAUSES, Attempt, classify_failure
 
 
 def attempt(**kw):

@@ -1,0 +1,157 @@
+"""The truth-side scorer of fish catching: attempts, catches and why attempts failed.
+
+It sees the controller only through its events (as dicts: kind, time_s, data), so the same
+referee scores the in-process harness and the cell running over Zenoh. Evaluation only: it
+reads simulator truth.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from sim_fish.tank import FishTank
+
+FAILURE_CAUSES = ("slipped_away", "prediction_ahead", "prediction_behind", "poor_grasp_pushed",
+                  "correspondence_switch", "unreachable", "lost_track", "timeout")
+LIMITED_SERVO = ("joint_bound", "workspace_clamp", "halt_for_singularity")
+
+
+@dataclass
+class Attempt:
+    """One closing of the gripper on a tracked fish, scored from ground truth."""
+
+    started_s: float
+    track_started_s: float
+    first_fish: int
+    fish: int
+    touched: bool = False
+    held: bool = False
+    unreachable: bool = False
+    closed_s: float | None = None
+    offset_along_motion_m: float = 0.0
+    caught: bool = False
+    cause: str | None = None
+
+
+@dataclass
+class EpisodeResult:
+    seed: int
+    fish: int
+    attempts: list[Attempt] = field(default_factory=list)
+    caught_fish: list[int] = field(default_factory=list)
+    lost_tracks: int = 0
+    sim_s: float = 0.0
+    wall_s: float = 0.0
+
+    def summary(self) -> dict:
+        ttg = [a.closed_s - a.track_started_s for a in self.attempts if a.closed_s is not None]
+        causes = {c: 0 for c in FAILURE_CAUSES}
+        for a in self.attempts:
+            if not a.caught:
+                causes[a.cause or "timeout"] += 1
+        n = len(self.attempts)
+        catches = sum(a.caught for a in self.attempts)
+        return {"seed": self.seed, "fish": self.fish, "attempts": n, "catches": catches,
+                "fish_caught": len(self.caught_fish),
+                "attempt_success_rate": catches / n if n else 0.0,
+                "object_success_rate": len(self.caught_fish) / self.fish if self.fish else 0.0,
+                "time_to_grasp_s": ttg, "failures": causes, "lost_tracks": self.lost_tracks,
+                "sim_s": self.sim_s, "wall_s": self.wall_s}
+
+
+def classify_failure(a: Attempt) -> str:
+    """The cause of a failed attempt, from what ground truth saw during it (first match wins)."""
+    if a.fish != a.first_fish:
+        return "correspondence_switch"   # the track ended on another fish than it began on
+    if a.held:
+        return "slipped_away"            # both pads touched it, it still got away
+    if a.touched:
+        return "poor_grasp_pushed"       # one finger hit it and pushed it off
+    if a.unreachable:
+        return "unreachable"             # the servo clamped or halted during the grasp
+    return "prediction_behind" if a.offset_along_motion_m > 0 else "prediction_ahead"
+
+
+class Referee:
+    """Feed it the controller's events and call `after_step` after every physics advance."""
+
+    def __init__(self, tank: FishTank, closing_time_s: float, narrate=None):
+        self.tank, self.closing_time_s, self.narrate = tank, closing_time_s, narrate
+        self.result = EpisodeResult(tank.seed, tank.cfg.sim.fish.count)
+        self.attempt: Attempt | None = None
+        self._phase = "ready"             # ready | grasping | holding, from the events
+        self._track_first_fish: int | None = None
+        self._tcp = tank.data.site("tcp")
+        self._caught_seen = 0
+
+    def _fish_near(self, p) -> int:
+        fish = self.tank.truth.fish()
+        p = np.asarray(p, dtype=float)
+        return min(fish, key=lambda f: np.linalg.norm(f.world_T_fish[:3, 3] - p)).fish_id
+
+    def on_event(self, kind: str, time_s: float, data: dict) -> None:
+        if self.narrate is not None:
+            detail = ", ".join(f"{k}={v}" for k, v in data.items()
+                               if isinstance(v, (str, int)) or k == "width_m")
+            self.narrate(f"  t={time_s:6.2f} s  {kind:<15} {detail}")
+        if kind == "lost":
+            self.result.lost_tracks += 1
+            self._track_first_fish = None
+        elif kind == "track_started":
+            self._track_first_fish = self._fish_near(data["target_xyz"])
+        elif kind == "attempt_started":
+            fish = self._fish_near(data["target_xyz"])
+            first = self._track_first_fish if self._track_first_fish is not None else fish
+            self.attempt = Attempt(time_s, data["track_started_s"], first, fish)
+            self.result.attempts.append(self.attempt)
+            self._phase = "grasping"
+        elif kind == "gripper_closed":
+            self._phase = "holding"
+            if self.attempt is not None:
+                self.attempt.closed_s = data["close_started_s"] + self.closing_time_s
+        elif kind in ("missed", "released", "aborted"):
+            self._phase = "ready"
+            if self.attempt is not None:
+                self._finish_attempt()
+
+    def on_servo_status(self, status: str) -> None:
+        """The servo's status this tick (ServoStatus name, lower case); limits in a grasp count."""
+        if self.attempt is not None and self._phase == "grasping" and status in LIMITED_SERVO:
+            self.attempt.unreachable = True
+
+    def _finish_attempt(self) -> None:
+        a, self.attempt, self._track_first_fish = self.attempt, None, None
+        if not a.caught:
+            a.cause = classify_failure(a)
+
+    def after_step(self) -> None:
+        """Watch the running attempt and collect fish the success detector has caught."""
+        if self.attempt is not None:
+            self._watch(self.attempt)
+        log = self.tank.caught_log
+        for _, fish in log[self._caught_seen:]:
+            self.result.caught_fish.append(fish)
+            if self.attempt is not None:
+                self.attempt.caught = True
+        self._caught_seen = len(log)
+
+    def _watch(self, a: Attempt) -> None:
+        left, right = self.tank.catches.touching()
+        a.touched |= a.fish in left or a.fish in right
+        # Held: both pads on it once the fingers have closed (brushing both while closing is not).
+        a.held |= self._phase == "holding" and a.fish in left and a.fish in right
+        if self._phase == "grasping":
+            fish = self.tank.truth.fish()[a.fish]
+            v = fish.velocity[:2]
+            direction = v / np.linalg.norm(v) if np.linalg.norm(v) > 0.02 else fish.world_T_fish[:2, 0]
+            # > 0: the fish is ahead of the fingers along its motion, the prediction lagged.
+            a.offset_along_motion_m = float((fish.world_T_fish[:2, 3] - self._tcp.xpos[:2]) @ direction)
+
+    def finish(self, wall_s: float) -> EpisodeResult:
+        if self.attempt is not None and not self.attempt.caught:
+            self.attempt.cause = "timeout"
+        self.result.sim_s = self.tank.time_s
+        self.result.wall_s = wall_s
+        return self.result

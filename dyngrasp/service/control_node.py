@@ -1,0 +1,234 @@
+"""`dyngrasp control`: the long-running controller daemon.
+
+Algorithm 1 and the servo run once per robot-state sample (the robot's clock paces the servo,
+as a real-time robot interface does) and answer it with a joint command. Status and events go
+out as JSON; parameters and commands are queryables. Inputs are watched: stale perception stops
+the approach, a stale or restarted robot stops commanding and re-seeds from measured state.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections import deque
+
+import numpy as np
+import zenoh
+
+from dyngrasp.config import CellConfig, ControllerConfig, parse_config
+from dyngrasp.control.algorithm1 import Event, State
+from dyngrasp.control.servo import Servo
+from dyngrasp.eval.catch import make_controller
+from dyngrasp.exceptions import ConfigError, InvalidTargetError, MessageError
+from dyngrasp.grasp import GraspGroup
+from dyngrasp.perception.base import PerceptionResult
+from dyngrasp.service import messages as msg
+from dyngrasp.service.keys import COMMANDS, CellKeys
+from dyngrasp.service.session import JSON, Inbox, from_json, to_json
+from robots.model import RobotModel
+
+# Changing these needs a restart: they shape the tracker and predictor the daemon built.
+RESTART_ONLY = ("perception", "tracker", "predictor", "kalman", "buffer_size")
+LIMITED = ("JOINT_BOUND", "WORKSPACE_CLAMP", "HALT_FOR_SINGULARITY")
+
+
+class ControlNode:
+    """Holds the controller, the servo and the Zenoh endpoints of one cell."""
+
+    def __init__(self, cfg: CellConfig, session: zenoh.Session):
+        self.cfg, self.session = cfg, session
+        self.keys = k = CellKeys(cfg.name, cfg.service.camera)
+        self.stop_event = threading.Event()
+        self.robot = RobotModel(cfg.robot)
+        self.servo = Servo(self.robot, cfg.servo, cfg.ik)
+        self._events: deque[Event] = deque()
+        self.ctrl = make_controller(cfg, self.robot, on_event=self._events.append)
+        self.states = Inbox(msg.decoder(msg.RobotState))
+        self.grasps = Inbox(msg.decoder(msg.Grasps))
+        self._lock = threading.Lock()     # queryables change what the loop reads
+        self.active, self.stopped = True, False
+        self.gripper_width = cfg.robot.gripper.max_width_m
+        self.counters = {"tracks": 0, "attempts": 0, "closed": 0, "missed": 0, "delivered": 0,
+                         "lost": 0, "aborted": 0}
+        self.servo_stats = {"ticks": 0, "deadline_misses": 0, "states_skipped": 0,
+                            "refused_targets": 0, "restarts": 0}
+        self.bad_queries = 0
+        self._robot_ok, self._last_seq, self._last_t = False, None, -np.inf
+        self._last_state_wall = self._last_perception_wall = 0.0
+        self._last_q = np.array(cfg.robot.q_ready)
+        self._limited_reported = False
+        self._servo_status = "NO_TARGET"
+        s = session
+        self._subs = [s.declare_subscriber(k.robot_state, self.states),
+                      s.declare_subscriber(k.grasps, self.grasps)]
+        self._pub_cmd = s.declare_publisher(k.robot_command, encoding=msg.JointCommand.encoding(),
+                                            express=True, priority=zenoh.Priority.REAL_TIME)
+        self._pub_status = s.declare_publisher(k.status, encoding=JSON)
+        self._pub_events = s.declare_publisher(k.events, encoding=JSON)
+        self._queryables = [s.declare_queryable(k.config, self._on_config),
+                            s.declare_queryable(k.command("*"), self._on_command)]
+        self._token = s.liveliness().declare_token(k.alive("control"))
+
+    # --- queryables (Zenoh threads) ----------------------------------------------------------
+
+    def _on_config(self, query: zenoh.Query) -> None:
+        payload = query.payload
+        if payload is None or not payload.to_bytes():
+            query.reply(self.keys.config, to_json(self.ctrl.cfg.model_dump()), encoding=JSON)
+            return
+        try:
+            changes = from_json(payload.to_bytes())
+            if not isinstance(changes, dict):
+                raise ConfigError("controller/config: set takes a JSON object of controller fields")
+            frozen = sorted(set(changes) & set(RESTART_ONLY))
+            if frozen:
+                raise ConfigError(f"controller/config: {', '.join(frozen)}: needs a daemon restart")
+            new = parse_config(self.ctrl.cfg.model_dump() | changes, ControllerConfig, "controller/config")
+        except (ConfigError, MessageError) as err:
+            self.bad_queries += 1
+            query.reply_err(to_json({"error": str(err)}), encoding=JSON)
+            return
+        with self._lock:
+            self.ctrl.configure(new)
+        query.reply(self.keys.config, to_json(new.model_dump()), encoding=JSON)
+
+    def _on_command(self, query: zenoh.Query) -> None:
+        name = str(query.key_expr).rsplit("/", 1)[-1]
+        if name not in COMMANDS:
+            self.bad_queries += 1
+            query.reply_err(to_json({"error": f"unknown command {name!r}; one of {', '.join(COMMANDS)}"}),
+                            encoding=JSON)
+            return
+        with self._lock:
+            t = self._last_t if np.isfinite(self._last_t) else 0.0
+            if name == "activate":
+                self.active, self.stopped = True, False
+            elif name == "deactivate":
+                self.active = False
+                self.ctrl.abort(t, "deactivated")
+            elif name == "home":
+                self.stopped = False
+                self.ctrl.abort(t, "home")
+            elif name == "stop":
+                self.active, self.stopped = False, True
+                self.ctrl.abort(t, "stopped")
+        query.reply(query.key_expr, to_json({"ok": True, "command": name, **self._mode()}), encoding=JSON)
+
+    def _mode(self) -> dict:
+        return {"state": self.ctrl.state.value, "active": self.active, "stopped": self.stopped}
+
+    # --- the loop ----------------------------------------------------------------------------
+
+    def run(self) -> None:
+        period = self.servo.dt_s
+        next_status = 0.0
+        last_state = self.ctrl.state
+        while not self.stop_event.is_set():
+            got = self.states.wait(period * 5)
+            now = time.monotonic()
+            if got is None:
+                if self._robot_ok and now - self._last_state_wall > self.cfg.service.robot_stale_s:
+                    self._robot_lost("robot state stale")
+            else:
+                received = time.perf_counter()
+                with self._lock:
+                    self._tick(*got)
+                self.servo_stats["ticks"] += 1
+                if time.perf_counter() - received > period:
+                    self.servo_stats["deadline_misses"] += 1
+            self._publish_events()
+            if now >= next_status or self.ctrl.state is not last_state:
+                last_state = self.ctrl.state
+                next_status = now + 1.0 / self.cfg.service.status_rate_hz
+                self._pub_status.put(to_json(self.status()))
+
+    def _robot_lost(self, reason: str) -> None:
+        """Stop commanding; the next state re-seeds the servo from what the robot measures."""
+        self._robot_ok = False
+        with self._lock:
+            self.ctrl.abort(self._last_t, reason)
+
+    def _tick(self, header: msg.Header, state: msg.RobotState) -> None:
+        t = header.stamp_ns * 1e-9
+        self._last_state_wall = time.monotonic()
+        if not self._robot_ok or t <= self._last_t or t - self._last_t > self.cfg.service.robot_stale_s:
+            # First contact, a robot restart (its clock went back) or a gap: start from measurement.
+            if self._robot_ok:
+                self.ctrl.abort(t, "robot restarted")
+            self.servo.reset(state.q, state.qd)
+            self.servo_stats["restarts"] += 1
+            self.gripper_width = float(state.gripper[0])
+            self._robot_ok, self._last_seq = True, None
+            self._last_perception_wall = time.monotonic()
+        elif self._last_seq is not None and header.seq > self._last_seq + 1:
+            self.servo_stats["states_skipped"] += header.seq - self._last_seq - 1
+        self._last_seq, self._last_t, self._last_q = header.seq, t, state.q
+        base_T_tcp = self.robot.base_T_tcp(state.q)
+        ctrl = self.ctrl
+        g = self.grasps.take()
+        if g is not None:
+            self._last_perception_wall = time.monotonic()
+            gh, body = g
+            if self.active:
+                ctrl.on_perception(PerceptionResult(GraspGroup(body.grasps), body.features, gh.stamp_ns,
+                                                    body.base_T_cam, float(body.timing[0]) * 1e-3),
+                                   t, base_T_tcp)
+        if ctrl.state is State.TRACKING and \
+                time.monotonic() - self._last_perception_wall > self.cfg.service.perception_stale_s:
+            ctrl.abort(t, "perception stale")
+        goal = ctrl.step(t, base_T_tcp, float(state.gripper[0]))
+        if ctrl.gripper_action == "close":
+            self.gripper_width = 0.0
+        elif ctrl.gripper_action == "open":
+            self.gripper_width = self.cfg.robot.gripper.max_width_m
+        if self.stopped:
+            self.servo.hold()
+        else:
+            try:
+                self.servo.set_target(goal.base_T_tcp, t, goal.twist)
+            except InvalidTargetError:
+                self.servo_stats["refused_targets"] += 1
+        cmd = self.servo.tick(t)
+        self._servo_status = cmd.status.name
+        self._pub_cmd.put(msg.encode(msg.JointCommand(cmd.q, cmd.qd, cmd.qdd, np.array([self.gripper_width])),
+                                     header.seq, header.stamp_ns, "base"))
+        if ctrl.state is State.GRASPING:
+            if cmd.status.name in LIMITED and not self._limited_reported:
+                self._limited_reported = True
+                self._events.append(Event("servo_limited", t, {"status": cmd.status.name.lower()}))
+        else:
+            self._limited_reported = False
+
+    def _publish_events(self) -> None:
+        while self._events:
+            e = self._events.popleft()
+            key = {"track_started": "tracks", "attempt_started": "attempts", "gripper_closed": "closed",
+                   "missed": "missed", "released": "delivered", "lost": "lost", "aborted": "aborted"}.get(e.kind)
+            if key:
+                self.counters[key] += 1
+            self._pub_events.put(to_json({"kind": e.kind, "time_s": e.time_s, "data": e.data}))
+
+    def status(self) -> dict:
+        ctrl, now = self.ctrl, time.monotonic()
+        target = ctrl.target[:3, 3].tolist() if ctrl.target is not None else None
+        return {"robot": self.cfg.name, **self._mode(), "time_s": self._last_t if np.isfinite(self._last_t) else None,
+                "target_xyz": target, "counters": dict(self.counters),
+                "inputs": {"robot": {"ok": self._robot_ok, "age_s": now - self._last_state_wall,
+                                     **self.states.health()},
+                           "perception": {"ok": now - self._last_perception_wall < self.cfg.service.perception_stale_s,
+                                          "age_s": now - self._last_perception_wall, **self.grasps.health()}},
+                "servo": {"status": self._servo_status, **self.servo_stats}, "bad_queries": self.bad_queries}
+
+    def shutdown(self) -> None:
+        """Command the robot to hold where it is, keep the gripper as it is, and leave the network."""
+        hold = msg.JointCommand(self._last_q, np.zeros(7), np.zeros(7), np.array([self.gripper_width]))
+        stamp = int(self._last_t * 1e9) if np.isfinite(self._last_t) else 0
+        for _ in range(3):
+            self._pub_cmd.put(msg.encode(hold, (self._last_seq or 0) + 1, stamp, "base"))
+        self._events.append(Event("shutdown", self._last_t if np.isfinite(self._last_t) else 0.0, {}))
+        self._publish_events()
+        self._token.undeclare()
+        for q in self._queryables:
+            q.undeclare()
+        for s in self._subs:
+            s.undeclare()

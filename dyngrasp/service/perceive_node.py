@@ -1,0 +1,111 @@
+"""`dyngrasp perceive`: the perception node. Newest wrist frame in, grasps out.
+
+Frames that arrive while a frame is being processed are overwritten (newest only, counted).
+`--perception oracle` is the ground-truth baseline: it also reads `sim/truth`, which only a
+simulated cell publishes.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections import OrderedDict
+
+import numpy as np
+import zenoh
+
+from dyngrasp.config import CellConfig
+from dyngrasp.exceptions import MessageError
+from dyngrasp.perception.frame import RGBDFrame
+from dyngrasp.service import messages as msg
+from dyngrasp.service.keys import CellKeys
+from dyngrasp.service.session import Inbox, from_json
+from sim_fish.truth import TruthSnapshot
+
+
+class TruthFeed:
+    """The last few `sim/truth` snapshots by stamp; `fish()` reads the one `select`ed."""
+
+    def __init__(self, keep: int = 8):
+        self._by_stamp: OrderedDict[int, list[dict]] = OrderedDict()
+        self._keep, self._lock = keep, threading.Lock()
+        self._current = TruthSnapshot([])
+        self.malformed = 0
+
+    def __call__(self, sample: zenoh.Sample) -> None:
+        try:
+            d = from_json(sample.payload.to_bytes())
+            stamp, fish = int(d["stamp_ns"]), list(d["fish"])
+        except (MessageError, KeyError, TypeError, ValueError):
+            self.malformed += 1
+            return
+        with self._lock:
+            self._by_stamp[stamp] = fish
+            while len(self._by_stamp) > self._keep:
+                self._by_stamp.popitem(last=False)
+
+    def select(self, stamp_ns: int) -> bool:
+        with self._lock:
+            fish = self._by_stamp.get(stamp_ns)
+        if fish is None:
+            return False
+        self._current = TruthSnapshot(fish)
+        return True
+
+    def fish(self):
+        return self._current.fish()
+
+
+def make_node_perception(cfg: CellConfig, truth: TruthFeed):
+    name = cfg.controller.perception
+    if name == "oracle":
+        from dyngrasp.perception.oracle import OraclePerception
+
+        return OraclePerception(truth, cfg.sim.tank.water_z, cfg.robot.camera.min_range_m)
+    if name == "analytic":
+        from dyngrasp.perception.analytic_perception import AnalyticPerception
+
+        return AnalyticPerception(cfg.perception, cfg.robot.camera)
+    raise NotImplementedError(f"perception {name!r} is not available yet; use analytic or oracle")
+
+
+class PerceiveNode:
+    def __init__(self, cfg: CellConfig, session: zenoh.Session):
+        self.cfg, self.session = cfg, session
+        self.keys = k = CellKeys(cfg.name, cfg.service.camera)
+        self.stop = threading.Event()
+        self.frames = Inbox(msg.decoder(msg.RgbdFrame))
+        self.truth = TruthFeed()
+        self.perception = make_node_perception(cfg, self.truth)
+        self._subs = [session.declare_subscriber(k.rgbd, self.frames)]
+        if self.perception.name == "oracle":
+            self._subs.append(session.declare_subscriber(k.truth, self.truth))
+        self._pub = session.declare_publisher(k.grasps, encoding=msg.Grasps.encoding(),
+                                              congestion_control=zenoh.CongestionControl.DROP)
+        self._token = session.liveliness().declare_token(k.alive("perceive"))
+        self.published = self.no_truth = 0
+
+    def run(self) -> None:
+        while not self.stop.is_set():
+            got = self.frames.wait(0.1)
+            if got is None:
+                continue
+            header, f = got
+            if self.perception.name == "oracle" and not self.truth.select(header.stamp_ns):
+                time.sleep(0.002)        # truth is published just before its frame
+                if not self.truth.select(header.stamp_ns):
+                    self.no_truth += 1
+                    continue
+            t0 = time.perf_counter()
+            result = self.perception.detect(RGBDFrame(f.rgb, f.depth, f.K, f.base_T_cam, header.stamp_ns))
+            compute_ms = 1e3 * (time.perf_counter() - t0)
+            g = result.grasps
+            self._pub.put(msg.encode(msg.Grasps(g.grasp_group_array, result.features.astype(np.float32),
+                                                result.base_T_cam, np.array([compute_ms])),
+                                     header.seq, header.stamp_ns, header.frame_id))
+            self.published += 1
+
+    def close(self) -> None:
+        self._token.undeclare()
+        for s in self._subs:
+            s.undeclare()

@@ -1,0 +1,96 @@
+"""Opening Zenoh sessions for a cell, and the newest-only inbox every node reads from."""
+
+from __future__ import annotations
+
+import json
+import threading
+from typing import Any, Callable, Generic, TypeVar
+
+import zenoh
+
+from dyngrasp.config import ServiceConfig
+from dyngrasp.exceptions import MessageError
+
+JSON = "application/json"
+T = TypeVar("T")
+
+
+def zenoh_config(service: ServiceConfig, listen: bool) -> zenoh.Config:
+    """Peer mode, multicast scouting off: the node listening on `service.endpoint` is the
+    rendezvous, every other node connects to it (and to the others it hears of through it)."""
+    c = zenoh.Config()
+    c.insert_json5("mode", '"peer"')
+    c.insert_json5("scouting/multicast/enabled", "false")
+    host = service.endpoint.split("/", 1)[1].rsplit(":", 1)[0]
+    proto = service.endpoint.split("/", 1)[0]
+    if listen:
+        c.insert_json5("listen/endpoints", json.dumps([service.endpoint]))
+    else:
+        c.insert_json5("listen/endpoints", json.dumps([f"{proto}/{host}:0"]))
+        c.insert_json5("connect/endpoints", json.dumps([service.endpoint]))
+    # A killed or frozen node is noticed within about a lease (Zenoh's default is 10 s).
+    c.insert_json5("transport/link/tx/lease", str(service.liveliness_lease_ms))
+    return c
+
+
+def open_session(service: ServiceConfig, listen: bool = False) -> zenoh.Session:
+    return zenoh.open(zenoh_config(service, listen))
+
+
+def to_json(obj: Any) -> bytes:
+    from dyngrasp.eval.reporting import _jsonable
+
+    return json.dumps(obj, default=_jsonable).encode()
+
+
+def from_json(payload: bytes) -> Any:
+    try:
+        return json.loads(payload)
+    except (UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise MessageError(f"not JSON: {err}") from None
+
+
+class Inbox(Generic[T]):
+    """Keeps the newest decoded sample of one key; counts the malformed and the overwritten.
+
+    `decode` runs on Zenoh's thread and raises MessageError for a bad payload, which is
+    counted and dropped, never raised into the node."""
+
+    def __init__(self, decode: Callable[[bytes], T]):
+        self._decode = decode
+        self._lock = threading.Lock()
+        self._new = threading.Event()
+        self._value: T | None = None
+        self.received = self.malformed = self.overwritten = 0
+        self.last_error = ""
+
+    def __call__(self, sample: zenoh.Sample) -> None:
+        try:
+            value = self._decode(sample.payload.to_bytes())
+        except MessageError as err:
+            with self._lock:
+                self.malformed += 1
+                self.last_error = str(err)
+            return
+        with self._lock:
+            if self._new.is_set():
+                self.overwritten += 1
+            self._value = value
+            self.received += 1
+            self._new.set()
+
+    def take(self) -> T | None:
+        """The newest sample not taken yet, or None."""
+        with self._lock:
+            if not self._new.is_set():
+                return None
+            self._new.clear()
+            return self._value
+
+    def wait(self, timeout_s: float) -> T | None:
+        self._new.wait(timeout_s)
+        return self.take()
+
+    def health(self) -> dict:
+        return {"received": self.received, "malformed": self.malformed,
+                "overwritten": self.overwritten, "last_error": self.last_error}

@@ -1,0 +1,173 @@
+"""`dyngrasp sim`: the robot process of the simulated cell.
+
+Steps the MuJoCo tank in real time, publishes robot state at `service.state_rate_hz` and
+wrist-camera frames at the camera rate, applies joint and gripper commands, and holds position
+by itself when commands go stale, as a real robot's watchdog does. It also hosts the
+evaluation referee (ground truth never leaves this process except on `sim/truth`, which only
+the `oracle` perception baseline reads).
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+from collections import deque
+from pathlib import Path
+
+import numpy as np
+import zenoh
+
+from dyngrasp.config import CellConfig
+from dyngrasp.eval.catch import aggregate
+from dyngrasp.eval.referee import Referee
+from dyngrasp.eval.reporting import progress
+from dyngrasp.exceptions import MessageError
+from dyngrasp.service import messages as msg
+from dyngrasp.service.keys import CellKeys
+from dyngrasp.service.session import JSON, Inbox, from_json, open_session, to_json
+from sim_fish.tank import FishTank
+from sim_fish.truth import truth_to_json
+
+EPISODE_GAP_S = 1.0   # robot clock jump between episodes: the controller sees a restart
+
+
+class SimNode:
+    """Runs seeded episodes of the simulated cell on one Zenoh session."""
+
+    def __init__(self, cfg: CellConfig, session: zenoh.Session, realtime: bool = True):
+        self.cfg, self.session, self.realtime = cfg, session, realtime
+        self.keys = CellKeys(cfg.name, cfg.service.camera)
+        self.stop = threading.Event()
+        self.commands = Inbox(msg.decoder(msg.JointCommand))
+        self._events: deque = deque()
+        self.malformed_events = 0
+        s, k = session, self.keys
+        self._subs = [s.declare_subscriber(k.robot_command, self.commands),
+                      s.declare_subscriber(k.events, self._on_event)]
+        self._pub_state = s.declare_publisher(k.robot_state, encoding=msg.RobotState.encoding(),
+                                              congestion_control=zenoh.CongestionControl.DROP,
+                                              express=True)
+        self._pub_rgbd = s.declare_publisher(k.rgbd, encoding=msg.RgbdFrame.encoding(),
+                                             congestion_control=zenoh.CongestionControl.DROP)
+        self._pub_truth = s.declare_publisher(k.truth, encoding=JSON)
+        self._pub_events = s.declare_publisher(k.sim_events, encoding=JSON)
+        self._token = s.liveliness().declare_token(k.alive("sim"))
+        self.clock_s = 0.0
+        self.watchdog_holds = 0
+
+    def _on_event(self, sample: zenoh.Sample) -> None:
+        try:
+            e = from_json(sample.payload.to_bytes())
+            self._events.append((str(e["kind"]), float(e["time_s"]), dict(e.get("data", {}))))
+        except (MessageError, KeyError, TypeError, ValueError):
+            self.malformed_events += 1
+
+    def wait_for(self, components: list[str], timeout_s: float) -> None:
+        """Block until the named nodes' liveliness tokens are up (so no sample is missed)."""
+        deadline = time.monotonic() + timeout_s
+        missing = set(components)
+        while missing and not self.stop.is_set():
+            for reply in self.session.liveliness().get(self.keys.alive("*"), timeout=1.0):
+                if reply.ok is not None:
+                    missing.discard(str(reply.ok.key_expr).rsplit("/", 1)[-1])
+            if missing and time.monotonic() > deadline:
+                raise TimeoutError(f"no {', '.join(sorted(missing))} node on {self.cfg.service.endpoint} "
+                                   f"after {timeout_s:.0f} s")
+            time.sleep(0.1)
+
+    def run_episode(self, seed: int, time_limit_s: float) -> dict:
+        cfg = self.cfg
+        tank = FishTank(cfg, seed=seed)
+        referee = Referee(tank, cfg.robot.gripper.closing_time_s)
+        state_period = 1.0 / cfg.service.state_rate_hz
+        steps = max(1, int(round(state_period / tank.dt_s)))
+        cam_period = 1.0 / cfg.robot.camera.rate_hz
+        offset = self.clock_s + EPISODE_GAP_S
+        self._events.clear()
+        self.commands.take()            # a command from the last episode is not for this one
+        holding, seq, next_frame = True, 0, 0.0
+        wall0 = time.perf_counter()
+        self._publish_event("episode_started", offset, seed=seed, fish=cfg.sim.fish.count)
+        try:
+            while tank.time_s < time_limit_s and tank.fish_remaining() > 0 and not self.stop.is_set():
+                now = offset + tank.time_s
+                self.clock_s = now
+                stamp_ns = int(round(now * 1e9))
+                got = self.commands.take()
+                if got is not None:
+                    header, cmd = got
+                    self._last_cmd = (header.stamp_ns * 1e-9, cmd)
+                    tank.arm.command(cmd.q, cmd.qd)
+                    tank.gripper.command_width(float(cmd.gripper[0]))
+                    holding = False
+                elif not holding and (now - self._last_cmd[0]) > cfg.service.command_stale_s:
+                    tank.arm.hold()      # the watchdog: stale commands never move the arm
+                    holding = True
+                    self.watchdog_holds += 1
+                if tank.time_s >= next_frame:
+                    next_frame += cam_period
+                    frame = tank.capture()
+                    self._pub_truth.put(to_json({"stamp_ns": stamp_ns, "fish": truth_to_json(tank.truth.fish())}))
+                    self._pub_rgbd.put(msg.encode(msg.RgbdFrame(frame.rgb, frame.depth, frame.K, frame.base_T_cam),
+                                                  seq, stamp_ns, f"{cfg.service.camera}_optical"))
+                self._pub_state.put(msg.encode(msg.RobotState(tank.arm.q, tank.arm.qd,
+                                                              np.array([tank.gripper.width])),
+                                               seq, stamp_ns, "base"))
+                seq += 1
+                while self._events:
+                    kind, t, data = self._events.popleft()
+                    if kind == "servo_limited":
+                        referee.on_servo_status(str(data.get("status", "")))
+                    else:
+                        referee.on_event(kind, t, data)
+                caught_before = len(tank.caught_log)
+                tank.step(steps)
+                referee.after_step()
+                for _, fish in tank.caught_log[caught_before:]:
+                    self._publish_event("caught", offset + tank.time_s, fish=fish,
+                                        caught=len(referee.result.caught_fish))
+                if self.realtime:
+                    lag = tank.time_s - (time.perf_counter() - wall0)
+                    if lag > 0:
+                        time.sleep(lag)
+            result = referee.finish(time.perf_counter() - wall0).summary()
+        finally:
+            tank.close()
+        self.clock_s = offset + tank.time_s
+        self._publish_event("episode_finished", self.clock_s, **{k: v for k, v in result.items()
+                                                                  if k != "time_to_grasp_s"})
+        return result
+
+    def _publish_event(self, kind: str, time_s: float, **data) -> None:
+        self._pub_events.put(to_json({"kind": kind, "time_s": time_s, "data": data}))
+
+    def run(self, episodes: int, seed: int, time_limit_s: float, report: Path | None) -> dict:
+        results = []
+        self._last_cmd = (0.0, None)
+        for k in range(episodes):
+            if self.stop.is_set():
+                break
+            ep = self.run_episode(seed + k, time_limit_s)
+            results.append(ep)
+            progress(f"sim: episode {k + 1}/{episodes} (seed {seed + k}): caught {ep['fish_caught']}/"
+                     f"{ep['fish']} fish, {ep['catches']}/{ep['attempts']} attempts, "
+                     f"{ep['sim_s']:.0f} s simulated in {ep['wall_s']:.0f} s")
+        c = self.cfg.controller
+        summary = aggregate(results, {"seed": seed, "fish": self.cfg.sim.fish.count,
+                                      "speed_scale": self.cfg.sim.fish.speed_scale,
+                                      "friction": self.cfg.sim.fish.friction,
+                                      "perception": c.perception, "tracker": c.tracker,
+                                      "predictor": c.predictor, "time_limit_s": time_limit_s,
+                                      "watchdog_holds": self.watchdog_holds,
+                                      "malformed_commands": self.commands.malformed,
+                                      "malformed_events": self.malformed_events})
+        if report is not None:
+            report.parent.mkdir(parents=True, exist_ok=True)
+            report.write_text(json.dumps(summary, indent=1))
+        return summary
+
+    def close(self) -> None:
+        self._token.undeclare()
+        for s in self._subs:
+            s.undeclare()
