@@ -30,6 +30,7 @@ from sim_fish.tank import FishTank
 from sim_fish.truth import truth_to_json
 
 EPISODE_GAP_S = 1.0   # robot clock jump between episodes: the controller sees a restart
+MAX_LAG_S = 0.1       # behind real time by more than this: drop the lag
 
 
 class SimNode:
@@ -54,7 +55,7 @@ class SimNode:
         self._pub_events = s.declare_publisher(k.sim_events, encoding=JSON)
         self._token = s.liveliness().declare_token(k.alive("sim"))
         self.clock_s = 0.0
-        self.watchdog_holds = 0
+        self.watchdog_holds = self.overruns = 0
 
     def _on_event(self, sample: zenoh.Sample) -> None:
         try:
@@ -128,9 +129,13 @@ class SimNode:
                     self._publish_event("caught", offset + tank.time_s, fish=fish,
                                         caught=len(referee.result.caught_fish))
                 if self.realtime:
-                    lag = tank.time_s - (time.perf_counter() - wall0)
-                    if lag > 0:
-                        time.sleep(lag)
+                    ahead = tank.time_s - (time.perf_counter() - wall0)
+                    if ahead > 0:
+                        time.sleep(ahead)
+                    elif ahead < -MAX_LAG_S:
+                        # Frozen or starved: go on in real time from here rather than race to catch up.
+                        wall0 += ahead
+                        self.overruns += 1
             result = referee.finish(time.perf_counter() - wall0).summary()
         finally:
             tank.close()
@@ -160,6 +165,7 @@ class SimNode:
                                       "perception": c.perception, "tracker": c.tracker,
                                       "predictor": c.predictor, "time_limit_s": time_limit_s,
                                       "watchdog_holds": self.watchdog_holds,
+                                      "realtime_overruns": self.overruns,
                                       "malformed_commands": self.commands.malformed,
                                       "malformed_events": self.malformed_events})
         if report is not None:

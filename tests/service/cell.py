@@ -1,0 +1,70 @@
+"""Starting a cell's processes on loopback for tests: explicit free ports, clean shutdown."""
+
+from __future__ import annotations
+
+import json
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from dyngrasp.config import CellConfig
+from dyngrasp.eval.catch import with_overrides
+
+
+def free_endpoint() -> str:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return f"tcp/127.0.0.1:{s.getsockname()[1]}"
+
+
+class Cell:
+    """sim, perceive and control as processes; `start(name)` (re)starts one."""
+
+    ARGS = {"sim": ["--time-limit", "600", "--wait-for", "control,perceive"],
+            "perceive": [], "control": []}
+
+    def __init__(self, tmp: Path, fish: int = 3, name: str = "rizon4"):
+        self.cfg = with_overrides(CellConfig(name=name), count=fish, endpoint=free_endpoint())
+        self.path = tmp / f"{name}.json"
+        self.path.write_text(json.dumps(self.cfg.model_dump()))
+        self.logs = tmp
+        self.procs: dict[str, subprocess.Popen] = {}
+
+    def start(self, name: str, *extra: str) -> subprocess.Popen:
+        log = open(self.logs / f"{self.cfg.name}-{name}.log", "a")
+        p = subprocess.Popen([sys.executable, "-m", "dyngrasp.cli", name, "--config", str(self.path),
+                              *self.ARGS[name], *extra], stdout=log, stderr=subprocess.STDOUT)
+        self.procs[name] = p
+        return p
+
+    def log(self, name: str) -> str:
+        return (self.logs / f"{self.cfg.name}-{name}.log").read_text()
+
+    def stop(self, name: str, timeout_s: float = 15.0) -> int:
+        p = self.procs[name]
+        if p.poll() is None:
+            p.send_signal(signal.SIGCONT)
+            p.terminate()
+        try:
+            return p.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+            raise AssertionError(f"{name} did not exit within {timeout_s} s of SIGTERM:\n{self.log(name)}")
+
+    def close(self) -> dict[str, int]:
+        return {name: self.stop(name) for name in list(self.procs)}
+
+
+def wait_until(predicate, timeout_s: float, what: str, poll_s: float = 0.2):
+    deadline = time.monotonic() + timeout_s
+    last = None
+    while time.monotonic() < deadline:
+        last = predicate()
+        if last:
+            return last
+        time.sleep(poll_s)
+    raise AssertionError(f"timed out after {timeout_s} s waiting for {what} (last: {last!r})")
