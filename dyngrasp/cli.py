@@ -40,6 +40,16 @@ def _bench_perception(args: argparse.Namespace) -> int:
     return 0
 
 
+def _bench_service(args: argparse.Namespace) -> int:
+    from dyngrasp.eval import bench_service
+    from dyngrasp.eval.reporting import emit
+
+    result = bench_service.run(load_config(args.config), args.duration, args.frames, args.flood_hz,
+                               args.seed, args.endpoint)
+    emit(result, args.json, "dyngrasp bench service")
+    return 0
+
+
 def _eval_catch(args: argparse.Namespace) -> int:
     from pathlib import Path
 
@@ -184,6 +194,19 @@ def build_parser() -> argparse.ArgumentParser:
     perc.add_argument("--seed", type=int, default=0)
     perc.add_argument("--json", action="store_true", help="print one JSON object last")
     perc.set_defaults(func=_bench_perception)
+
+    svc = bench_sub.add_parser(
+        "service", help="Zenoh transport overhead, command latency, servo deadline misses (with a flood)",
+        epilog="example:\n  dyngrasp bench service --json --duration 10",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    svc.add_argument("--config", help="cell config YAML")
+    svc.add_argument("--endpoint", default="tcp/127.0.0.1:7457", help="loopback endpoint for the bench")
+    svc.add_argument("--duration", type=float, default=10.0, help="seconds of robot states, each phase")
+    svc.add_argument("--frames", type=int, default=30, help="wrist frames through perception")
+    svc.add_argument("--flood-hz", type=float, default=1000.0, help="garbage messages per second")
+    svc.add_argument("--seed", type=int, default=0)
+    svc.add_argument("--json", action="store_true", help="print one JSON object last")
+    svc.set_defaults(func=_bench_service)
 
     ev = sub.add_parser("eval", help="evaluation harnesses")
     ev_sub = ev.add_subparsers(dest="eval", required=True)

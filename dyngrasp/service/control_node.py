@@ -8,6 +8,7 @@ the approach, a stale or restarted robot stops commanding and re-seeds from meas
 
 from __future__ import annotations
 
+import struct
 import threading
 import time
 from collections import deque
@@ -58,6 +59,7 @@ class ControlNode:
         self._last_q = np.array(cfg.robot.q_ready)
         self._limited_reported = False
         self._servo_status = "NO_TARGET"
+        self._tick_us: deque[float] = deque(maxlen=1000)
         s = session
         self._subs = [s.declare_subscriber(k.robot_state, self.states),
                       s.declare_subscriber(k.grasps, self.grasps)]
@@ -133,8 +135,10 @@ class ControlNode:
                 received = time.perf_counter()
                 with self._lock:
                     self._tick(*got)
+                took = time.perf_counter() - received
+                self._tick_us.append(took * 1e6)
                 self.servo_stats["ticks"] += 1
-                if time.perf_counter() - received > period:
+                if took > period:
                     self.servo_stats["deadline_misses"] += 1
             self._publish_events()
             if now >= next_status or self.ctrl.state is not last_state:
@@ -190,8 +194,10 @@ class ControlNode:
                 self.servo_stats["refused_targets"] += 1
         cmd = self.servo.tick(t)
         self._servo_status = cmd.status.name
+        # The attachment is the publish time on this host's monotonic clock: latency probes.
         self._pub_cmd.put(msg.encode(msg.JointCommand(cmd.q, cmd.qd, cmd.qdd, np.array([self.gripper_width])),
-                                     header.seq, header.stamp_ns, "base"))
+                                     header.seq, header.stamp_ns, "base"),
+                          attachment=struct.pack("<q", time.monotonic_ns()))
         if ctrl.state is State.GRASPING:
             if cmd.status.name in LIMITED and not self._limited_reported:
                 self._limited_reported = True
@@ -217,7 +223,14 @@ class ControlNode:
                                      **self.states.health()},
                            "perception": {"ok": now - self._last_perception_wall < self.cfg.service.perception_stale_s,
                                           "age_s": now - self._last_perception_wall, **self.grasps.health()}},
-                "servo": {"status": self._servo_status, **self.servo_stats}, "bad_queries": self.bad_queries}
+                "servo": {"status": self._servo_status, **self.servo_stats, **self._tick_percentiles()},
+                "bad_queries": self.bad_queries}
+
+    def _tick_percentiles(self) -> dict:
+        if not self._tick_us:
+            return {"tick_us_p50": None, "tick_us_p99": None}
+        p50, p99 = np.percentile(self._tick_us, [50, 99])
+        return {"tick_us_p50": float(p50), "tick_us_p99": float(p99)}
 
     def shutdown(self) -> None:
         """Command the robot to hold where it is, keep the gripper as it is, and leave the network."""
