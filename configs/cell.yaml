@@ -19,3 +19,11 @@ sim:
 servo:
   rate_hz: 500.0
   stale_timeout_s: 0.1
+service:
+  endpoint: tcp/127.0.0.1:7447
+  auth:
+    # Every node and client authenticates; only `control` publishes robot commands and only
+    # `control` and the operators may command or configure the controller (docs/service.md).
+    # Remove this block (or set users_file: null) for an open cell.
+    users_file: configs/users.example.txt
+    operators: [operator]

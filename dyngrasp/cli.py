@@ -132,7 +132,7 @@ def _client(args: argparse.Namespace):
     from dyngrasp.service.client import CellClient
 
     cfg = _cell(args)
-    return CellClient(cfg.service, cfg.name)
+    return CellClient(cfg.service, cfg.name, user=args.user, password=args.password)
 
 
 def _echo(args: argparse.Namespace) -> int:
@@ -235,10 +235,13 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--config", help="cell config YAML (default: configs' defaults)")
         p.add_argument("--endpoint", help="Zenoh endpoint of the cell (config: tcp/127.0.0.1:7447)")
 
-    def node(name: str, help_: str, example: str) -> argparse.ArgumentParser:
+    def node(name: str, help_: str, example: str, client: bool = False) -> argparse.ArgumentParser:
         p = sub.add_parser(name, help=help_, epilog=f"example:\n  {example}",
                            formatter_class=argparse.RawDescriptionHelpFormatter)
         cell_args(p)
+        if client:
+            p.add_argument("--user", help="user on a cell with authentication (or DYNGRASP_USER)")
+            p.add_argument("--password", help="its password (or DYNGRASP_PASSWORD)")
         return p
 
     demo = node("demo", "the main job: fish catching by the cell's three processes over Zenoh",
@@ -278,20 +281,20 @@ def build_parser() -> argparse.ArgumentParser:
     control.set_defaults(func=_control)
 
     echo = node("echo", "print what is published on a key (any dyngrasp message, decoded)",
-                "dyngrasp echo robot/state --count 3")
+                "dyngrasp echo robot/state --count 3", client=True)
     echo.add_argument("key", help="a key expression, absolute or relative to dyngrasp/<robot>/")
     echo.add_argument("--count", type=int, default=10)
     echo.add_argument("--timeout", type=float, default=5.0)
     echo.set_defaults(func=_echo)
 
     status = node("status", "the controller's status (state, counters, input health, servo)",
-                  "dyngrasp status --json")
+                  "dyngrasp status --json", client=True)
     status.add_argument("--timeout", type=float, default=3.0)
     status.add_argument("--json", action="store_true", help="one line of JSON")
     status.set_defaults(func=_status)
 
     call = node("call", "query a controller queryable: a command or the config",
-                "dyngrasp call controller/config --payload '{\"trigger_angle_deg\": 15}'")
+                "dyngrasp call controller/config --payload '{\"trigger_angle_deg\": 15}'", client=True)
     call.add_argument("key", help="controller/cmd/{activate,deactivate,home,stop} or controller/config")
     call.add_argument("--payload", help="JSON body (controller/config: fields to set)")
     call.add_argument("--timeout", type=float, default=3.0)

@@ -275,6 +275,14 @@ class PerceptionConfig(_Section):
     analytic: AnalyticDetectorConfig = AnalyticDetectorConfig()
 
 
+class AuthConfig(_Section):
+    """Zenoh user/password authentication and the cell's access-control rules."""
+
+    users_file: str | None = Field(None, description=(
+        "'user:password' per line; every node and client must then authenticate. None: open."))
+    operators: tuple[str, ...] = Field(("operator",), description="Users allowed to command and configure.")
+
+
 class ServiceConfig(_Section):
     """The cell over Zenoh: endpoints, rates and the staleness limits of every input."""
 
@@ -287,6 +295,7 @@ class ServiceConfig(_Section):
     robot_stale_s: float = Field(0.1, gt=0, le=5, description="Controller stops commanding after.")
     status_rate_hz: float = Field(5.0, ge=1, le=100, description="controller/status publish rate.")
     liveliness_lease_ms: int = Field(1000, ge=100, le=60000, description="Zenoh lease: how fast a dead node is seen.")
+    auth: AuthConfig = AuthConfig()
 
 
 class CellConfig(_Section):

@@ -7,6 +7,7 @@
 
 from __future__ import annotations
 
+import os
 import queue
 import time
 from typing import Iterator
@@ -39,10 +40,14 @@ def describe(payload: bytes) -> str:
 class CellClient:
     """A Zenoh session attached to one cell; keys may be given relative to `dyngrasp/<robot>/`."""
 
-    def __init__(self, service: ServiceConfig, robot: str, session: zenoh.Session | None = None):
+    def __init__(self, service: ServiceConfig, robot: str, session: zenoh.Session | None = None,
+                 user: str | None = None, password: str | None = None):
+        """user/password: for a cell with authentication (default: DYNGRASP_USER/PASSWORD)."""
         self.keys = CellKeys(robot, service.camera)
         self._own = session is None
-        self.session = session or open_session(service)
+        self.session = session or open_session(
+            service, robot=robot, user=user or os.environ.get("DYNGRASP_USER"),
+            password=password or os.environ.get("DYNGRASP_PASSWORD"))
 
     def key(self, key: str) -> str:
         return key if key.startswith("dyngrasp/") else f"{self.keys.prefix}/{key}"

@@ -8,6 +8,7 @@ live, and prints the same figures as `dyngrasp eval catch` when the sim has run 
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import time
@@ -74,7 +75,7 @@ def run_demo(cfg: CellConfig, episodes: int, seed: int, time_limit_s: float,
     nodes = [_spawn(["control", "--config", str(cell)]), _spawn(["perceive", "--config", str(cell)])]
     keys = CellKeys(cfg.name, cfg.service.camera)
     narrator = _Narrator(cfg.sim.fish.count)
-    session = open_session(cfg.service)
+    session = open_session(cfg.service, robot=cfg.name, user=os.environ.get("DYNGRASP_USER", "operator"))
     subs = [session.declare_subscriber(keys.events, narrator.controller),
             session.declare_subscriber(keys.sim_events, narrator.sim)]
     try:

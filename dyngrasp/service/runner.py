@@ -16,7 +16,7 @@ def serve(cfg: CellConfig, name: str, make_node: Callable, run: Callable, listen
 
     The node's `stop` event is what the signals set; its `shutdown` (or `close`) runs before the
     session is closed, so that the interpreter never hangs on a live callback at exit."""
-    session = open_session(cfg.service, listen=listen)
+    session = open_session(cfg.service, listen=listen, robot=cfg.name, user=name)
     node = None
     try:
         node = make_node(session)

@@ -10,12 +10,15 @@ import zenoh
 
 from dyngrasp.config import ServiceConfig
 from dyngrasp.exceptions import MessageError
+from dyngrasp.service.access import auth_settings
 
 JSON = "application/json"
+NODE_USERS = ("sim", "perceive", "control")
 T = TypeVar("T")
 
 
-def zenoh_config(service: ServiceConfig, listen: bool) -> zenoh.Config:
+def zenoh_config(service: ServiceConfig, listen: bool, robot: str = "rizon4",
+                 user: str | None = None, password: str | None = None) -> zenoh.Config:
     """Peer mode, multicast scouting off: the node listening on `service.endpoint` is the
     rendezvous, every other node connects to it (and to the others it hears of through it)."""
     c = zenoh.Config()
@@ -26,15 +29,25 @@ def zenoh_config(service: ServiceConfig, listen: bool) -> zenoh.Config:
     if listen:
         c.insert_json5("listen/endpoints", json.dumps([service.endpoint]))
     else:
-        c.insert_json5("listen/endpoints", json.dumps([f"{proto}/{host}:0"]))
+        # A node listens so that the others can reach it; a client only connects out, so that
+        # every link it has is one it opened, on which its peer checked its credentials.
+        c.insert_json5("listen/endpoints", json.dumps([f"{proto}/{host}:0"] if user in NODE_USERS else []))
         c.insert_json5("connect/endpoints", json.dumps([service.endpoint]))
     # A killed or frozen node is noticed within about a lease (Zenoh's default is 10 s).
     c.insert_json5("transport/link/tx/lease", str(service.liveliness_lease_ms))
+    secured = auth_settings(service, robot, user, password)
+    if secured is not None:
+        usrpwd, acl = secured
+        c.insert_json5("transport/auth/usrpwd", json.dumps(usrpwd))
+        c.insert_json5("access_control", json.dumps(acl))
     return c
 
 
-def open_session(service: ServiceConfig, listen: bool = False) -> zenoh.Session:
-    return zenoh.open(zenoh_config(service, listen))
+def open_session(service: ServiceConfig, listen: bool = False, robot: str = "rizon4",
+                 user: str | None = None, password: str | None = None) -> zenoh.Session:
+    """A session on the cell. With authentication on, `user` is the node's name or a client's
+    user (`password` then from the users file for nodes, given for clients)."""
+    return zenoh.open(zenoh_config(service, listen, robot, user, password))
 
 
 def to_json(obj: Any) -> bytes:

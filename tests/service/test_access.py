@@ -1,0 +1,93 @@
+"""Access control: on a cell with authentication, only the controller moves the arm and only
+operators command or configure it. The same publishing by the `control` user does move the
+arm, so the test can fail."""
+
+from __future__ import annotations
+
+import json
+import time
+
+import numpy as np
+import pytest
+
+from dyngrasp.eval.catch import with_overrides
+from dyngrasp.exceptions import DyngraspError
+from dyngrasp.service import messages as msg
+from dyngrasp.service.client import CellClient
+from tests.service.cell import Cell, wait_until
+
+pytestmark = pytest.mark.service
+
+USERS = {"sim": "s-pw", "perceive": "p-pw", "control": "c-pw", "operator": "o-pw", "viewer": "v-pw"}
+
+
+@pytest.fixture(scope="module")
+def secured(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("secured")
+    users = tmp / "users.txt"
+    users.write_text("".join(f"{u}:{p}\n" for u, p in USERS.items()))
+    c = Cell(tmp, fish=1)        # no perception runs: nothing is caught, the episode lasts
+    d = c.cfg.model_dump()
+    d["service"]["auth"] = {"users_file": str(users), "operators": ["operator"]}
+    c.cfg = with_overrides(c.cfg.model_validate(d))
+    c.path.write_text(json.dumps(c.cfg.model_dump()))
+    c.ARGS = {**Cell.ARGS, "sim": ["--time-limit", "600", "--wait-for", "control"]}
+    c.start("sim")
+    c.start("control")
+    clients = {u: CellClient(c.cfg.service, c.cfg.name, user=u, password=p) for u, p in USERS.items()
+               if u in ("operator", "viewer", "control")}
+    try:
+        for name, client in clients.items():
+            wait_until(lambda: _status(client), 60, f"status seen by {name}")
+        yield c, clients
+    finally:
+        for cl in clients.values():
+            cl.close()
+        c.close()
+
+
+def _status(client):
+    try:
+        return client.status(timeout_s=1.0)
+    except DyngraspError:
+        return None
+
+
+def _q(client) -> np.ndarray:
+    return msg.decode(next(client.samples("robot/state", 1, 3.0)))[1].q
+
+
+def test_only_operators_command_and_configure(secured):
+    _, clients = secured
+    with pytest.raises(DyngraspError, match="no answer"):
+        clients["viewer"].call("controller/cmd/stop", timeout_s=1.0)
+    with pytest.raises(DyngraspError, match="no answer"):
+        clients["viewer"].call("controller/config", {"trigger_angle_deg": 10.0}, timeout_s=1.0)
+    assert clients["operator"].call("controller/config", {"trigger_angle_deg": 18.0})["trigger_angle_deg"] == 18.0
+    assert clients["operator"].call("controller/cmd/activate")["active"]
+
+
+def test_a_wrong_password_gets_nothing(secured):
+    c, _ = secured
+    with CellClient(c.cfg.service, c.cfg.name, user="viewer", password="wrong") as intruder:
+        assert list(intruder.samples("robot/state", 1, 2.0)) == []
+
+
+def test_only_the_controller_moves_the_arm(secured):
+    c, clients = secured
+    assert c.stop("control") == 0            # nothing else commands the arm now
+    time.sleep(0.3)
+    q0 = _q(clients["viewer"])
+    target = q0.copy()
+    target[0] += 0.3
+    command = msg.JointCommand(target, np.zeros(7), np.zeros(7), np.array([0.085]))
+
+    def push(client):
+        for k in range(100):
+            client.session.put(client.key("robot/command"), msg.encode(command, k, 0, "base"))
+            time.sleep(0.01)
+
+    push(clients["viewer"])
+    assert np.abs(_q(clients["viewer"]) - q0).max() < 0.01, "a viewer moved the arm"
+    push(clients["control"])
+    assert abs(_q(clients["viewer"])[0] - q0[0]) > 0.05, "the control user could not move the arm"
