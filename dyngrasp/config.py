@@ -283,6 +283,15 @@ class AuthConfig(_Section):
     operators: tuple[str, ...] = Field(("operator",), description="Users allowed to command and configure.")
 
 
+class TlsConfig(_Section):
+    """Certificates for `tls/...` endpoints (PEM files): every node listens with its own
+    certificate and key; every session checks the others against the root CA."""
+
+    root_ca_certificate: str | None = None
+    certificate: str | None = Field(None, description="This host's certificate (nodes listen with it).")
+    private_key: str | None = Field(None, description="Its private key.")
+
+
 class ServiceConfig(_Section):
     """The cell over Zenoh: endpoints, rates and the staleness limits of every input."""
 
@@ -296,6 +305,13 @@ class ServiceConfig(_Section):
     status_rate_hz: float = Field(5.0, ge=1, le=100, description="controller/status publish rate.")
     liveliness_lease_ms: int = Field(1000, ge=100, le=60000, description="Zenoh lease: how fast a dead node is seen.")
     auth: AuthConfig = AuthConfig()
+    tls: TlsConfig = TlsConfig()
+
+    @model_validator(mode="after")
+    def _tls_has_certificates(self):
+        if self.endpoint.startswith("tls/") and self.tls.root_ca_certificate is None:
+            raise ValueError("service.tls.root_ca_certificate: required for a tls/ endpoint")
+        return self
 
 
 class CellConfig(_Section):

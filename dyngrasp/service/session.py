@@ -9,7 +9,7 @@ from typing import Any, Callable, Generic, TypeVar
 import zenoh
 
 from dyngrasp.config import ServiceConfig
-from dyngrasp.exceptions import MessageError
+from dyngrasp.exceptions import ConfigError, MessageError
 from dyngrasp.service.access import auth_settings
 
 JSON = "application/json"
@@ -35,6 +35,15 @@ def zenoh_config(service: ServiceConfig, listen: bool, robot: str = "rizon4",
         c.insert_json5("connect/endpoints", json.dumps([service.endpoint]))
     # A killed or frozen node is noticed within about a lease (Zenoh's default is 10 s).
     c.insert_json5("transport/link/tx/lease", str(service.liveliness_lease_ms))
+    tls = service.tls
+    if proto == "tls":
+        link = {"root_ca_certificate": tls.root_ca_certificate}
+        if user in NODE_USERS or listen:
+            if tls.certificate is None or tls.private_key is None:
+                raise ConfigError("service.tls.certificate and private_key: a node needs them "
+                                  "to listen on a tls/ endpoint")
+            link |= {"listen_certificate": tls.certificate, "listen_private_key": tls.private_key}
+        c.insert_json5("transport/link/tls", json.dumps(link))
     secured = auth_settings(service, robot, user, password)
     if secured is not None:
         usrpwd, acl = secured
