@@ -297,6 +297,8 @@ class ServiceConfig(_Section):
 
     endpoint: str = Field("tcp/127.0.0.1:7447", pattern=r"^(tcp|udp|tls|quic)/.+:\d+$",
                           description="Where the robot process listens; every other node connects here.")
+    peers: tuple[str, ...] = Field((), description=(
+        "More endpoints to connect to: other cells' robot processes, or routers, on one network."))
     camera: str = Field("wrist", pattern=r"^[A-Za-z0-9_\-]+$", description="Camera name in key expressions.")
     state_rate_hz: float = Field(500.0, ge=250, le=2000, description="Robot state publish rate.")
     command_stale_s: float = Field(0.05, gt=0, le=1, description="Robot holds when commands are older.")

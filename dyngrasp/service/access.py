@@ -38,7 +38,7 @@ def acl_rules(keys: CellKeys, users: list[str], operators: tuple[str, ...]) -> d
     """Zenoh access_control config: default allow, and deny rules on the cell's owned keys."""
     owners = {"sim": [keys.robot_state, keys.rgbd, keys.truth, keys.sim_events],
               "control": [keys.robot_command, keys.status, keys.events],
-              "perceive": [keys.grasps]}
+              "perceive": [keys.grasps, keys.perception_status]}
     rules, subjects, policies = [], [], []
     for owner, key_exprs in owners.items():
         others = [u for u in users if u != owner]

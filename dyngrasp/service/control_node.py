@@ -20,6 +20,7 @@ from dyngrasp.config import CellConfig, ControllerConfig, parse_config
 from dyngrasp.control.algorithm1 import Event, State
 from dyngrasp.control.servo import Servo
 from dyngrasp.eval.catch import make_controller
+from dyngrasp.eval.reporting import progress
 from dyngrasp.exceptions import ConfigError, InvalidTargetError, MessageError
 from dyngrasp.grasp import GraspGroup
 from dyngrasp.perception.base import PerceptionResult
@@ -31,6 +32,7 @@ from robots.model import RobotModel
 # Changing these needs a restart: they shape the tracker and predictor the daemon built.
 RESTART_ONLY = ("perception", "tracker", "predictor", "kalman", "buffer_size")
 LIMITED = ("JOINT_BOUND", "WORKSPACE_CLAMP", "HALT_FOR_SINGULARITY")
+MAX_CATCH_UP = 5
 
 
 class ControlNode:
@@ -166,6 +168,10 @@ class ControlNode:
             self._last_perception_wall = time.monotonic()
         elif self._last_seq is not None and header.seq > self._last_seq + 1:
             self.servo_stats["states_skipped"] += header.seq - self._last_seq - 1
+        # The servo advances one period per tick: when samples were skipped, tick it through the
+        # robot time that passed (at most MAX_CATCH_UP periods), or the arm falls behind its plan.
+        periods = 1 if self._last_seq is None else \
+            int(np.clip(round((t - self._last_t) / self.servo.dt_s), 1, MAX_CATCH_UP))
         self._last_seq, self._last_t, self._last_q = header.seq, t, state.q
         base_T_tcp = self.robot.base_T_tcp(state.q)
         ctrl = self.ctrl
@@ -192,7 +198,8 @@ class ControlNode:
                 self.servo.set_target(goal.base_T_tcp, t, goal.twist)
             except InvalidTargetError:
                 self.servo_stats["refused_targets"] += 1
-        cmd = self.servo.tick(t)
+        for k in range(periods - 1, -1, -1):
+            cmd = self.servo.tick(t - k * self.servo.dt_s)
         self._servo_status = cmd.status.name
         # The attachment is the publish time on this host's monotonic clock: latency probes.
         self._pub_cmd.put(msg.encode(msg.JointCommand(cmd.q, cmd.qd, cmd.qdd, np.array([self.gripper_width])),
@@ -234,6 +241,10 @@ class ControlNode:
 
     def shutdown(self) -> None:
         """Command the robot to hold where it is, keep the gripper as it is, and leave the network."""
+        s, robot = self.status()["servo"], self.states.health()
+        progress(f"control: {s['ticks']} ticks (p50 {s['tick_us_p50'] or 0:.0f} us, p99 {s['tick_us_p99'] or 0:.0f} us), "
+                 f"{s['deadline_misses']} over a period, {s['states_skipped']} states skipped, "
+                 f"{robot['overwritten']} overwritten, {robot['malformed']} malformed; {self.counters}")
         hold = msg.JointCommand(self._last_q, np.zeros(7), np.zeros(7), np.array([self.gripper_width]))
         stamp = int(self._last_t * 1e9) if np.isfinite(self._last_t) else 0
         for _ in range(3):

@@ -28,6 +28,10 @@ class CellKeys:
         return f"{self.prefix}/perception/grasps"
 
     @property
+    def perception_status(self) -> str:
+        return f"{self.prefix}/perception/status"
+
+    @property
     def robot_state(self) -> str:
         return f"{self.prefix}/robot/state"
 

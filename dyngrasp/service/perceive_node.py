@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import threading
 import time
-from collections import OrderedDict
+from collections import OrderedDict, deque
 
 import numpy as np
 import zenoh
@@ -19,7 +19,7 @@ from dyngrasp.exceptions import MessageError
 from dyngrasp.perception.frame import RGBDFrame
 from dyngrasp.service import messages as msg
 from dyngrasp.service.keys import CellKeys
-from dyngrasp.service.session import Inbox, from_json
+from dyngrasp.service.session import JSON, Inbox, from_json, to_json
 from sim_fish.truth import TruthSnapshot
 
 
@@ -82,11 +82,25 @@ class PerceiveNode:
             self._subs.append(session.declare_subscriber(k.truth, self.truth))
         self._pub = session.declare_publisher(k.grasps, encoding=msg.Grasps.encoding(),
                                               congestion_control=zenoh.CongestionControl.DROP)
+        self._pub_status = session.declare_publisher(k.perception_status, encoding=JSON)
         self._token = session.liveliness().declare_token(k.alive("perceive"))
         self.published = self.no_truth = 0
+        self._compute_ms: deque[float] = deque(maxlen=100)
+
+    def status(self) -> dict:
+        """Frames in (dropped: overwritten by a newer one before they were processed), grasps out."""
+        f = self.frames.health()
+        return {"perception": self.perception.name, "frames": f["received"], "dropped": f["overwritten"],
+                "malformed": f["malformed"], "last_error": f["last_error"], "published": self.published,
+                "no_truth": self.no_truth, "truth_malformed": self.truth.malformed,
+                "compute_ms_p50": float(np.median(self._compute_ms)) if self._compute_ms else None}
 
     def run(self) -> None:
+        next_status = 0.0
         while not self.stop.is_set():
+            if time.monotonic() >= next_status:
+                next_status = time.monotonic() + 1.0
+                self._pub_status.put(to_json(self.status()))
             got = self.frames.wait(0.1)
             if got is None:
                 continue
@@ -99,6 +113,7 @@ class PerceiveNode:
             t0 = time.perf_counter()
             result = self.perception.detect(RGBDFrame(f.rgb, f.depth, f.K, f.base_T_cam, header.stamp_ns))
             compute_ms = 1e3 * (time.perf_counter() - t0)
+            self._compute_ms.append(compute_ms)
             g = result.grasps
             self._pub.put(msg.encode(msg.Grasps(g.grasp_group_array, result.features.astype(np.float32),
                                                 result.base_T_cam, np.array([compute_ms])),

@@ -28,11 +28,12 @@ def zenoh_config(service: ServiceConfig, listen: bool, robot: str = "rizon4",
     proto = service.endpoint.split("/", 1)[0]
     if listen:
         c.insert_json5("listen/endpoints", json.dumps([service.endpoint]))
+        c.insert_json5("connect/endpoints", json.dumps(list(service.peers)))
     else:
         # A node listens so that the others can reach it; a client only connects out, so that
         # every link it has is one it opened, on which its peer checked its credentials.
         c.insert_json5("listen/endpoints", json.dumps([f"{proto}/{host}:0"] if user in NODE_USERS else []))
-        c.insert_json5("connect/endpoints", json.dumps([service.endpoint]))
+        c.insert_json5("connect/endpoints", json.dumps([service.endpoint, *service.peers]))
     # A killed or frozen node is noticed within about a lease (Zenoh's default is 10 s).
     c.insert_json5("transport/link/tx/lease", str(service.liveliness_lease_ms))
     tls = service.tls

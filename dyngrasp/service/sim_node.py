@@ -15,6 +15,7 @@ import time
 from collections import deque
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import zenoh
 
@@ -26,11 +27,61 @@ from dyngrasp.exceptions import MessageError
 from dyngrasp.service import messages as msg
 from dyngrasp.service.keys import CellKeys
 from dyngrasp.service.session import JSON, Inbox, from_json, open_session, to_json
+from sim_fish.camera import WristCamera
 from sim_fish.tank import FishTank
 from sim_fish.truth import truth_to_json
 
 EPISODE_GAP_S = 1.0   # robot clock jump between episodes: the controller sees a restart
 MAX_LAG_S = 0.1       # behind real time by more than this: drop the lag
+
+
+class FrameWorker:
+    """Renders and publishes wrist frames on its own thread from a snapshot of the physics, so
+    that the 500 Hz state/command loop never waits on a render (MuJoCo releases the GIL while it
+    renders). A frame comes due while the last is still rendering: it is skipped and counted."""
+
+    def __init__(self, tank: FishTank, publish):
+        self.tank, self.publish = tank, publish
+        self.snapshot = mujoco.MjData(tank.model)
+        self._idle, self._go, self._stop = threading.Event(), threading.Event(), threading.Event()
+        self._idle.set()
+        self._job: tuple[int, int, bytes] | None = None
+        self.skipped = 0
+        self.error: BaseException | None = None
+        self._thread = threading.Thread(target=self._run, name="frames", daemon=True)
+        self._thread.start()
+
+    def offer(self, seq: int, stamp_ns: int) -> None:
+        """Capture the physics now, if the last frame is done."""
+        if not self._idle.is_set():
+            self.skipped += 1
+            return
+        mujoco.mj_copyData(self.snapshot, self.tank.model, self.tank.data)
+        truth = to_json({"stamp_ns": stamp_ns, "fish": truth_to_json(self.tank.truth.fish())})
+        self._job = (seq, stamp_ns, truth)
+        self._idle.clear()
+        self._go.set()
+
+    def _run(self) -> None:
+        cfg = self.tank.cfg
+        camera = WristCamera(self.tank.model, self.snapshot, cfg.robot.camera, cfg.robot.camera_noise,
+                             cfg.sim.tank.water_z, np.random.default_rng(self.tank.seed))
+        try:
+            while not self._stop.is_set():
+                if not self._go.wait(0.1):
+                    continue
+                self._go.clear()
+                seq, stamp_ns, truth = self._job
+                self.publish(seq, stamp_ns, truth, camera.capture(stamp_ns))
+                self._idle.set()
+        except BaseException as err:     # surfaced by the loop: a dead camera is not silent
+            self.error = err
+        finally:
+            camera.close()
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=5)
 
 
 class SimNode:
@@ -55,7 +106,7 @@ class SimNode:
         self._pub_events = s.declare_publisher(k.sim_events, encoding=JSON)
         self._token = s.liveliness().declare_token(k.alive("sim"))
         self.clock_s = 0.0
-        self.watchdog_holds = self.overruns = 0
+        self.watchdog_holds = self.overruns = self.frames_skipped = 0
 
     def _on_event(self, sample: zenoh.Sample) -> None:
         try:
@@ -88,7 +139,8 @@ class SimNode:
         self._events.clear()
         self.commands.take()            # a command from the last episode is not for this one
         holding, seq, next_frame = True, 0, 0.0
-        wall0 = time.perf_counter()
+        frames = FrameWorker(tank, self._publish_frame)
+        wall0 = started = time.perf_counter()
         self._publish_event("episode_started", offset, seed=seed, fish=cfg.sim.fish.count)
         try:
             while tank.time_s < time_limit_s and tank.fish_remaining() > 0 and not self.stop.is_set():
@@ -108,10 +160,9 @@ class SimNode:
                     self.watchdog_holds += 1
                 if tank.time_s >= next_frame:
                     next_frame += cam_period
-                    frame = tank.capture()
-                    self._pub_truth.put(to_json({"stamp_ns": stamp_ns, "fish": truth_to_json(tank.truth.fish())}))
-                    self._pub_rgbd.put(msg.encode(msg.RgbdFrame(frame.rgb, frame.depth, frame.K, frame.base_T_cam),
-                                                  seq, stamp_ns, f"{cfg.service.camera}_optical"))
+                    if frames.error is not None:
+                        raise RuntimeError(f"sim: the camera thread failed: {frames.error!r}")
+                    frames.offer(seq, stamp_ns)
                 self._pub_state.put(msg.encode(msg.RobotState(tank.arm.q, tank.arm.qd,
                                                               np.array([tank.gripper.width])),
                                                seq, stamp_ns, "base"))
@@ -134,15 +185,22 @@ class SimNode:
                         time.sleep(ahead)
                     elif ahead < -MAX_LAG_S:
                         # Frozen or starved: go on in real time from here rather than race to catch up.
-                        wall0 += ahead
+                        wall0 -= ahead
                         self.overruns += 1
-            result = referee.finish(time.perf_counter() - wall0).summary()
+            result = referee.finish(time.perf_counter() - started).summary()
         finally:
+            frames.close()
+            self.frames_skipped += frames.skipped
             tank.close()
         self.clock_s = offset + tank.time_s
         self._publish_event("episode_finished", self.clock_s, **{k: v for k, v in result.items()
                                                                   if k != "time_to_grasp_s"})
         return result
+
+    def _publish_frame(self, seq: int, stamp_ns: int, truth: bytes, frame) -> None:
+        self._pub_truth.put(truth)      # first: the oracle looks it up by the frame's stamp
+        self._pub_rgbd.put(msg.encode(msg.RgbdFrame(frame.rgb, frame.depth, frame.K, frame.base_T_cam),
+                                      seq, stamp_ns, f"{self.cfg.service.camera}_optical"))
 
     def _publish_event(self, kind: str, time_s: float, **data) -> None:
         self._pub_events.put(to_json({"kind": kind, "time_s": time_s, "data": data}))
@@ -166,6 +224,7 @@ class SimNode:
                                       "predictor": c.predictor, "time_limit_s": time_limit_s,
                                       "watchdog_holds": self.watchdog_holds,
                                       "realtime_overruns": self.overruns,
+                                      "frames_skipped": self.frames_skipped,
                                       "malformed_commands": self.commands.malformed,
                                       "malformed_events": self.malformed_events})
         if report is not None:

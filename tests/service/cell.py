@@ -10,6 +10,8 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 from dyngrasp.config import CellConfig
 from dyngrasp.eval.catch import with_overrides
 
@@ -60,11 +62,12 @@ class Cell:
 
 
 def wait_until(predicate, timeout_s: float, what: str, poll_s: float = 0.2):
+    """The predicate's first value that is neither None nor False (arrays included)."""
     deadline = time.monotonic() + timeout_s
     last = None
     while time.monotonic() < deadline:
         last = predicate()
-        if last:
+        if last is not None and not (isinstance(last, (bool, np.bool_)) and not last):
             return last
         time.sleep(poll_s)
     raise AssertionError(f"timed out after {timeout_s} s waiting for {what} (last: {last!r})")

@@ -118,8 +118,10 @@ def test_perception_killed_then_restarted(cell):
     s = wait_until(lambda: (s := _status(client)) and not s["inputs"]["perception"]["ok"] and s, 10,
                    "perception reported stale")
     assert s["state"] != "tracking"
+    tracks = s["counters"]["tracks"]
     c.start("perceive")
     wait_until(lambda: _healthy(client), 60, "perception back")
+    wait_until(lambda: client.status()["counters"]["tracks"] > tracks, 30, "a target re-acquired")
 
 
 def test_robot_frozen_then_resumed(cell):
