@@ -260,6 +260,28 @@ class AnalyticDetectorConfig(_Section):
     top_k: int = Field(100, ge=1, le=1000, description="Grasps kept after NMS (paper: top 100).")
 
 
+class BoxConfig(_Section):
+    """Axis-aligned box in a frame that the field using it names (m)."""
+
+    min_xyz: Vec3
+    max_xyz: Vec3
+
+    @model_validator(mode="after")
+    def _ordered(self) -> BoxConfig:
+        if any(lo >= hi for lo, hi in zip(self.min_xyz, self.max_xyz)):
+            raise ValueError("min_xyz must be below max_xyz on every axis")
+        return self
+
+
+# The gripper as the wrist camera sees it, in the TCP frame (rizon4.xml, 5 mm margin): the two
+# pads fully open and the housing behind them. Points between the pads are the target: kept.
+GRIPPER_SELF_BOXES = (
+    BoxConfig(min_xyz=(-0.016, 0.0375, -0.0525), max_xyz=(0.016, 0.0555, 0.005)),
+    BoxConfig(min_xyz=(-0.016, -0.0555, -0.0525), max_xyz=(0.016, -0.0375, 0.005)),
+    BoxConfig(min_xyz=(-0.040, -0.050, -0.145), max_xyz=(0.040, 0.050, -0.045)),
+)
+
+
 class PerceptionConfig(_Section):
     """From RGB-D to grasps: crop, voxels, detector, post-processing."""
 
@@ -268,9 +290,10 @@ class PerceptionConfig(_Section):
     # the default tank, above its floor.
     lims_base: tuple[float, float, float, float, float, float] = (0.20, 0.66, -0.38, 0.38, -0.37, -0.10)
     approach_thresh_deg: float = Field(30.0, gt=0, le=180, description="Cone about straight down.")
-    # The wrist camera sees the gripper's own fingers 0.07-0.11 m away (rizon4.xml); the target
-    # at the pre-grasp pose is at ~0.12 m.
-    self_filter_depth_m: float = Field(0.112, ge=0, le=1, description="Nearer points are the gripper.")
+    # The wrist camera sees the gripper's own fingers 0.07-0.11 m away; the target's top at the
+    # pre-grasp pose is nearer than 0.11 m, so the gripper is cut out by its shape, not by depth.
+    self_filter_tcp: tuple[BoxConfig, ...] = Field(GRIPPER_SELF_BOXES, description=(
+        "Boxes in the TCP frame whose points are the robot itself."))
     gripper: GripperGeometryConfig = GripperGeometryConfig()
     analytic: AnalyticDetectorConfig = AnalyticDetectorConfig()
 

@@ -60,6 +60,12 @@ class RobotModel:
         """Wrist camera optical frame (OpenCV: x right, y down, z forward) in the base frame."""
         return self.fk(q, self.camera_id)
 
+    @property
+    def tcp_T_cam(self) -> np.ndarray:
+        """The wrist camera's optical frame in the TCP frame: fixed by the mount."""
+        q = self.q_ready
+        return np.linalg.inv(self.base_T_tcp(q)) @ self.base_T_cam(q)
+
     def jacobian(self, q: np.ndarray, frame_id: int | None = None) -> np.ndarray:
         """6x7 frame Jacobian (linear; angular) in the base frame; the TCP by default."""
         q = np.asarray(q, dtype=float)

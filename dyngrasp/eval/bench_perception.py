@@ -11,12 +11,14 @@ from dyngrasp.eval.reporting import progress
 def run(cfg: CellConfig, detector: str = "analytic", frames: int = 60, seed: int = 0) -> dict:
     """Frames from the ready pose over 8 swimming fish (30 Hz), each through the detector."""
     from dyngrasp.perception.analytic_perception import AnalyticPerception
+    from robots.model import RobotModel
     from sim_fish.tank import FishTank
 
     if detector != "analytic":
         raise NotImplementedError(f"detector {detector!r} arrives with the learned geometry module")
     tank = FishTank(cfg, seed=seed)
-    perception = AnalyticPerception(cfg.perception, cfg.robot.camera, seed=seed)
+    perception = AnalyticPerception(cfg.perception, cfg.robot.camera, RobotModel(cfg.robot).tcp_T_cam,
+                                    seed=seed)
     steps = max(1, int(round(1.0 / (cfg.robot.camera.rate_hz * tank.dt_s))))
     stages: dict[str, list[float]] = {}
     totals, grasps, points = [], [], []

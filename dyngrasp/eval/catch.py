@@ -38,7 +38,8 @@ def make_perception(name: str, tank: FishTank):
     if name == "analytic":
         from dyngrasp.perception.analytic_perception import AnalyticPerception
 
-        return AnalyticPerception(tank.cfg.perception, tank.cfg.robot.camera, seed=tank.seed)
+        return AnalyticPerception(tank.cfg.perception, tank.cfg.robot.camera,
+                                  RobotModel(tank.cfg.robot).tcp_T_cam, seed=tank.seed)
     raise NotImplementedError(
         f"perception {name!r} arrives with the learned geometry module; use --perception "
         "analytic or oracle")

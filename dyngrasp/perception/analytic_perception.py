@@ -12,7 +12,7 @@ import numpy as np
 from dyngrasp.config import CameraConfig, PerceptionConfig
 from dyngrasp.perception.analytic import AnalyticDetector
 from dyngrasp.perception.base import PerceptionResult
-from dyngrasp.perception.cloud import cloud_from_rgbd, crop, voxel_downsample
+from dyngrasp.perception.cloud import cloud_from_rgbd, crop, outside_boxes, voxel_downsample
 from dyngrasp.perception.frame import RGBDFrame
 
 FEATURE_DIM = 3 + 12   # mean colour between the fingers, then the pose (R row-major, t)
@@ -23,16 +23,21 @@ class AnalyticPerception:
 
     name = "analytic"
 
-    def __init__(self, cfg: PerceptionConfig, camera: CameraConfig, seed: int = 0):
+    def __init__(self, cfg: PerceptionConfig, camera: CameraConfig, tcp_T_cam: np.ndarray,
+                 seed: int = 0):
+        """tcp_T_cam: the camera's fixed mount on the gripper (`RobotModel.tcp_T_cam`)."""
         self.cfg, self.camera = cfg, camera
+        self.tcp_T_cam = np.asarray(tcp_T_cam, dtype=float)
         self.detector = AnalyticDetector(cfg.analytic, cfg.gripper, seed=seed)
         self.last_stats: dict[str, float] = {}
 
     def detect(self, frame: RGBDFrame) -> PerceptionResult:
         t0 = time.perf_counter()
-        near = max(self.camera.min_range_m, self.cfg.self_filter_depth_m)
-        cloud = cloud_from_rgbd(frame.rgb, frame.depth, frame.K, near, self.camera.max_range_m)
-        cloud = voxel_downsample(crop(cloud, self.cfg.lims_base, frame.base_T_cam), self.cfg.voxel_m)
+        cloud = cloud_from_rgbd(frame.rgb, frame.depth, frame.K, self.camera.min_range_m,
+                                self.camera.max_range_m)
+        cloud = crop(cloud, self.cfg.lims_base, frame.base_T_cam)
+        cloud = cloud.select(outside_boxes(cloud.points, self.tcp_T_cam, self.cfg.self_filter_tcp))
+        cloud = voxel_downsample(cloud, self.cfg.voxel_m)
         t1 = time.perf_counter()
         down_cam = frame.base_T_cam[:3, :3].T @ np.array([0.0, 0.0, -1.0])
         grasps, colours = self.detector.get_grasp(

@@ -106,3 +106,13 @@ def voxel_downsample(cloud: PointCloud, voxel_m: float = 0.005) -> PointCloud:
     pts /= counts[:, None]
     cols /= counts[:, None]
     return PointCloud(pts.astype(np.float32), cols.astype(np.float32), dict(cloud.dropped))
+
+
+def outside_boxes(points: np.ndarray, box_T_points: np.ndarray, boxes) -> np.ndarray:
+    """Mask of the points lying in none of the boxes; `box_T_points` takes the points into the
+    boxes' frame (each box has min_xyz, max_xyz)."""
+    p = points @ box_T_points[:3, :3].T + box_T_points[:3, 3]
+    keep = np.ones(len(points), dtype=bool)
+    for b in boxes:
+        keep &= ~np.all((p >= np.asarray(b.min_xyz)) & (p <= np.asarray(b.max_xyz)), axis=1)
+    return keep

@@ -65,7 +65,9 @@ def make_node_perception(cfg: CellConfig, truth: TruthFeed):
     if name == "analytic":
         from dyngrasp.perception.analytic_perception import AnalyticPerception
 
-        return AnalyticPerception(cfg.perception, cfg.robot.camera)
+        from robots.model import RobotModel
+
+        return AnalyticPerception(cfg.perception, cfg.robot.camera, RobotModel(cfg.robot).tcp_T_cam)
     raise NotImplementedError(f"perception {name!r} is not available yet; use analytic or oracle")
 
 

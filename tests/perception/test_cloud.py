@@ -54,3 +54,21 @@ def test_crop_in_another_frame_and_voxels():
     assert np.allclose(merged.points[0], pts[:2].mean(axis=0), atol=1e-6)
     with pytest.raises(PerceptionInputError, match="lims"):
         crop(cloud, (1.0, 0.0, 0, 1, 0, 1))
+
+
+def test_self_filter_removes_the_gripper_and_keeps_the_target_between_the_pads():
+    from dyngrasp.config import PerceptionConfig
+    from dyngrasp.perception.cloud import outside_boxes
+    from robots.model import RobotModel
+
+    tcp_T_cam = RobotModel().tcp_T_cam
+    in_tcp = np.array([[0.0, 0.046, -0.02],     # left pad
+                       [0.0, -0.046, -0.02],    # right pad
+                       [0.0, 0.0, -0.10],       # housing
+                       [0.0, 0.0, 0.015],       # a target's top just beyond the fingertips
+                       [0.0, 0.02, -0.01]])     # between the open pads
+    cam_T_tcp = np.linalg.inv(tcp_T_cam)
+    in_cam = in_tcp @ cam_T_tcp[:3, :3].T + cam_T_tcp[:3, 3]
+    keep = outside_boxes(in_cam, tcp_T_cam, PerceptionConfig().self_filter_tcp)
+    assert keep.tolist() == [False, False, False, True, True]
+    assert in_cam[4, 2] < 0.112   # a depth cut at the pads' range drops the target as it closes
