@@ -50,6 +50,13 @@ def _bench_service(args: argparse.Namespace) -> int:
     return 0
 
 
+def _docs_config(args: argparse.Namespace) -> int:
+    from dyngrasp.config_reference import render
+
+    sys.stdout.write(render())
+    return 0
+
+
 def _eval_catch(args: argparse.Namespace) -> int:
     from pathlib import Path
 
@@ -207,6 +214,13 @@ def build_parser() -> argparse.ArgumentParser:
     svc.add_argument("--seed", type=int, default=0)
     svc.add_argument("--json", action="store_true", help="print one JSON object last")
     svc.set_defaults(func=_bench_service)
+
+    docs = sub.add_parser("docs", help="generated documentation")
+    docs_sub = docs.add_subparsers(dest="docs", required=True)
+    docs_cfg = docs_sub.add_parser("config", help="the config reference, from the typed configs",
+                                   epilog="example:\n  dyngrasp docs config > docs/config-reference.md",
+                                   formatter_class=argparse.RawDescriptionHelpFormatter)
+    docs_cfg.set_defaults(func=_docs_config)
 
     ev = sub.add_parser("eval", help="evaluation harnesses")
     ev_sub = ev.add_subparsers(dest="eval", required=True)

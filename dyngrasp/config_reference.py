@@ -1,0 +1,70 @@
+"""The config reference (docs/config-reference.md), generated from the typed configs so that
+it never drifts from them: `dyngrasp docs config > docs/config-reference.md`."""
+
+from __future__ import annotations
+
+import json
+import typing
+
+from pydantic import BaseModel
+
+from dyngrasp.config import CellConfig
+
+_BOUNDS = {"gt": ">", "ge": ">=", "lt": "<", "le": "<="}
+
+
+def _type_name(annotation) -> str:
+    text = getattr(annotation, "__name__", None) if typing.get_origin(annotation) is None else None
+    return text or str(annotation).replace("typing.", "")
+
+
+def _constraints(field) -> str:
+    parts = []
+    for m in field.metadata:
+        for attr, sym in _BOUNDS.items():
+            value = getattr(m, attr, None)
+            if value is not None:
+                parts.append(f"{sym} {value}")
+        pattern = getattr(m, "pattern", None)
+        if pattern:
+            parts.append(f"matches `{pattern}`")
+    args = typing.get_args(field.annotation)
+    if typing.get_origin(field.annotation) is typing.Literal:
+        parts.append("one of " + ", ".join(f"`{a}`" for a in args))
+    return ", ".join(parts)
+
+
+def _default(value) -> str:
+    if isinstance(value, BaseModel):
+        value = value.model_dump(mode="json")
+    elif isinstance(value, tuple) and value and isinstance(value[0], BaseModel):
+        value = [v.model_dump(mode="json") for v in value]
+    text = json.dumps(value, default=str)
+    return f"`{text}`" if len(text) <= 80 else f"`{text[:77]}...`"
+
+
+def _section(model: type[BaseModel], path: str, out: list[str]) -> None:
+    rows, nested = [], []
+    for name, field in model.model_fields.items():
+        ann = field.annotation
+        if isinstance(ann, type) and issubclass(ann, BaseModel):
+            nested.append((name, ann))
+            continue
+        desc = (field.description or "").replace("|", "\\|")
+        rows.append(f"| `{name}` | {_type_name(ann)} | {_default(field.default)} | "
+                    f"{_constraints(field)} | {desc} |")
+    title = path or "(top level)"
+    out += [f"## `{title}`", "", (model.__doc__ or "").strip().splitlines()[0], ""]
+    if rows:
+        out += ["| field | type | default | allowed | meaning |", "|---|---|---|---|---|", *rows, ""]
+    for name, sub in nested:
+        _section(sub, f"{path}.{name}" if path else name, out)
+
+
+def render() -> str:
+    out = ["# Config reference", "",
+           "Generated from `dyngrasp/config.py` by `dyngrasp docs config`; a test fails when it is "
+           "stale. Every field is optional in a YAML cell file (`configs/cell.yaml`); an unknown "
+           "field or a value outside its range is an error naming the file and the field.", ""]
+    _section(CellConfig, "", out)
+    return "\n".join(out).rstrip() + "\n"
