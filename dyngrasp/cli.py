@@ -71,7 +71,8 @@ def _eval_catch(args: argparse.Namespace) -> int:
                                    perception=args.perception, tracker=args.tracker,
                                    predictor=args.predictor)
         out = Path(args.out) if args.out else None
-        result = catch.run_catch(cfg, args.episodes, args.seed, args.time_limit, out)
+        result = catch.run_catch(cfg, args.episodes, args.seed, args.time_limit, out,
+                                 Path(args.report) if args.report else None)
     if not args.json:
         result = {k: v for k, v in result.items() if k != "per_episode"}
     emit(result, args.json, "dyngrasp eval catch")
@@ -113,7 +114,8 @@ def _sim(args: argparse.Namespace) -> int:
     def run(node: SimNode):
         if args.wait_for:
             node.wait_for(args.wait_for.split(","), timeout_s=120)
-        node.run(args.episodes, args.seed, args.time_limit, Path(args.report) if args.report else None)
+        node.run(args.episodes, args.seed, args.time_limit, Path(args.report) if args.report else None,
+                 Path(args.html) if args.html else None)
         return 0
 
     return serve(cfg, "sim", lambda s: SimNode(cfg, s, realtime=not args.no_realtime), run, listen=True)
@@ -242,6 +244,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--time-limit", type=float, default=180.0, help="simulated seconds per episode")
     c.add_argument("--out", default="runs/catch", help="where each episode's config is saved")
     c.add_argument("--replay", help="rerun one saved episode config")
+    c.add_argument("--report", help="write an HTML report with plots into this folder")
     c.add_argument("--json", action="store_true", help="print one JSON object last")
     c.set_defaults(func=_eval_catch)
 
@@ -279,6 +282,7 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--fish", type=int, default=None)
     sim.add_argument("--time-limit", type=float, default=180.0, help="simulated seconds per episode")
     sim.add_argument("--report", help="write the episodes' figures here (JSON)")
+    sim.add_argument("--html", help="write an HTML report with plots into this folder")
     sim.add_argument("--wait-for", default="", help="comma-separated nodes to wait for first")
     sim.add_argument("--no-realtime", action="store_true", help="run as fast as it can")
     sim.set_defaults(func=_sim)

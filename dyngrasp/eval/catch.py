@@ -160,25 +160,33 @@ def aggregate(episodes: list[dict], settings: dict) -> dict:
 
 
 def run_catch(cfg: CellConfig, episodes: int, seed: int, time_limit_s: float,
-              out_dir: Path | None = None) -> dict:
-    """Run seeded episodes; save each one's config so that --replay reruns it."""
+              out_dir: Path | None = None, report_dir: Path | None = None) -> dict:
+    """Run seeded episodes; save each one's config so that --replay reruns it; with report_dir
+    write an HTML report there."""
     c = cfg.controller
     settings = {"seed": seed, "fish": cfg.sim.fish.count, "speed_scale": cfg.sim.fish.speed_scale,
                 "friction": cfg.sim.fish.friction, "perception": c.perception,
                 "tracker": c.tracker, "predictor": c.predictor, "time_limit_s": time_limit_s}
-    results = []
+    results, runs = [], []
     for k in range(episodes):
         ep_seed = seed + k
         if out_dir is not None:
             out_dir.mkdir(parents=True, exist_ok=True)
             (out_dir / f"episode_{k:03d}.json").write_text(json.dumps(
                 {"seed": ep_seed, "time_limit_s": time_limit_s, "cell": cfg.model_dump()}, indent=1))
-        ep = CatchEpisode(cfg, ep_seed, time_limit_s).run().summary()
+        run = CatchEpisode(cfg, ep_seed, time_limit_s).run()
+        runs.append(run)
+        ep = run.summary()
         results.append(ep)
         progress(f"episode {k + 1}/{episodes} (seed {ep_seed}): caught {ep['fish_caught']}/{ep['fish']} "
                  f"fish, {ep['catches']}/{ep['attempts']} attempts, {ep['sim_s']:.0f} s simulated "
                  f"in {ep['wall_s']:.0f} s")
-    return aggregate(results, settings)
+    summary = aggregate(results, settings)
+    if report_dir is not None:
+        from dyngrasp.eval.report import write_catch_report
+
+        progress(f"report: {write_catch_report(report_dir, summary, runs)}")
+    return summary
 
 
 def replay(path: Path) -> dict:

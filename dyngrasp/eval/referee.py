@@ -33,6 +33,8 @@ class Attempt:
     offset_along_motion_m: float = 0.0
     caught: bool = False
     cause: str | None = None
+    trigger_tcp_xy: tuple[float, float] | None = None   # where the TCP was at the trigger
+    goal_xy: tuple[float, float] | None = None          # the predicted grasp it went for
 
 
 @dataclass
@@ -44,6 +46,7 @@ class EpisodeResult:
     lost_tracks: int = 0
     sim_s: float = 0.0
     wall_s: float = 0.0
+    trace: "Trace | None" = None
 
     def summary(self) -> dict:
         ttg = [a.closed_s - a.track_started_s for a in self.attempts if a.closed_s is not None]
@@ -74,17 +77,39 @@ def classify_failure(a: Attempt) -> str:
     return "prediction_behind" if a.offset_along_motion_m > 0 else "prediction_ahead"
 
 
+TRACE_PERIOD_S = 0.05
+
+
+@dataclass
+class Trace:
+    """Top-down history of the episode at 20 Hz, for reports: TCP and every fish (base x, y)."""
+
+    t: list[float] = field(default_factory=list)
+    tcp_xy: list[tuple[float, float]] = field(default_factory=list)
+    fish_xy: list[list[tuple[float, float]]] = field(default_factory=list)
+
+    def window(self, t0: float, t1: float):
+        """(t, tcp_xy (T, 2), fish_xy (T, F, 2)) between t0 and t1."""
+        t = np.asarray(self.t)
+        sel = (t >= t0) & (t <= t1)
+        return t[sel], np.asarray(self.tcp_xy)[sel], np.asarray(self.fish_xy)[sel]
+
+
 class Referee:
     """Feed it the controller's events and call `after_step` after every physics advance."""
 
-    def __init__(self, tank: FishTank, closing_time_s: float, narrate=None):
+    def __init__(self, tank: FishTank, closing_time_s: float, narrate=None, clock_offset_s: float = 0.0):
+        """clock_offset_s: the controller's clock minus the tank's (events carry the former)."""
         self.tank, self.closing_time_s, self.narrate = tank, closing_time_s, narrate
+        self._clock = lambda t: t + clock_offset_s
         self.result = EpisodeResult(tank.seed, tank.cfg.sim.fish.count)
         self.attempt: Attempt | None = None
         self._phase = "ready"             # ready | grasping | holding, from the events
         self._track_first_fish: int | None = None
         self._tcp = tank.data.site("tcp")
         self._caught_seen = 0
+        self.result.trace = Trace()
+        self._next_trace_s = 0.0
 
     def _fish_near(self, p) -> int:
         fish = self.tank.truth.fish()
@@ -104,7 +129,9 @@ class Referee:
         elif kind == "attempt_started":
             fish = self._fish_near(data["target_xyz"])
             first = self._track_first_fish if self._track_first_fish is not None else fish
-            self.attempt = Attempt(time_s, data["track_started_s"], first, fish)
+            self.attempt = Attempt(time_s, data["track_started_s"], first, fish,
+                                   trigger_tcp_xy=tuple(self._tcp.xpos[:2].tolist()),
+                                   goal_xy=tuple(data["tcp_goal_xyz"][:2]) if "tcp_goal_xyz" in data else None)
             self.result.attempts.append(self.attempt)
             self._phase = "grasping"
         elif kind == "gripper_closed":
@@ -128,6 +155,13 @@ class Referee:
 
     def after_step(self) -> None:
         """Watch the running attempt and collect fish the success detector has caught."""
+        tank = self.tank
+        if tank.time_s >= self._next_trace_s:
+            self._next_trace_s = tank.time_s + TRACE_PERIOD_S
+            tr = self.result.trace
+            tr.t.append(self._clock(tank.time_s))
+            tr.tcp_xy.append(tuple(self._tcp.xpos[:2].tolist()))
+            tr.fish_xy.append([tuple(f.world_T_fish[:2, 3].tolist()) for f in tank.truth.fish()])
         if self.attempt is not None:
             self._watch(self.attempt)
         log = self.tank.caught_log

@@ -54,7 +54,8 @@ def _spawn(args: list[str]) -> subprocess.Popen:
 
 def run_demo(cfg: CellConfig, episodes: int, seed: int, time_limit_s: float,
              run_dir: Path = Path("runs/demo"), realtime: bool = True) -> dict:
-    """Run the cell as processes until the sim is done; returns the sim's report."""
+    """Run the cell as processes until the sim is done; returns the sim's figures. The HTML
+    report goes to run_dir/report/index.html."""
     run_dir.mkdir(parents=True, exist_ok=True)
     cell = run_dir / "cell.json"            # every process reads the same, validated cell
     cell.write_text(json.dumps(cfg.model_dump(), indent=1))
@@ -68,6 +69,7 @@ def run_demo(cfg: CellConfig, episodes: int, seed: int, time_limit_s: float,
         progress("  (oracle perception reads simulator truth: an upper bound, not the product)")
     sim_args = ["sim", "--config", str(cell), "--episodes", str(episodes), "--seed", str(seed),
                 "--time-limit", str(time_limit_s), "--report", str(report),
+                "--html", str(run_dir / "report"),
                 "--wait-for", "control,perceive"]
     if not realtime:
         sim_args.append("--no-realtime")

@@ -107,6 +107,7 @@ class SimNode:
         self._token = s.liveliness().declare_token(k.alive("sim"))
         self.clock_s = 0.0
         self.watchdog_holds = self.overruns = self.frames_skipped = 0
+        self.runs: list = []
 
     def _on_event(self, sample: zenoh.Sample) -> None:
         try:
@@ -131,11 +132,11 @@ class SimNode:
     def run_episode(self, seed: int, time_limit_s: float) -> dict:
         cfg = self.cfg
         tank = FishTank(cfg, seed=seed)
-        referee = Referee(tank, cfg.robot.gripper.closing_time_s)
         state_period = 1.0 / cfg.service.state_rate_hz
         steps = max(1, int(round(state_period / tank.dt_s)))
         cam_period = 1.0 / cfg.robot.camera.rate_hz
         offset = self.clock_s + EPISODE_GAP_S
+        referee = Referee(tank, cfg.robot.gripper.closing_time_s, clock_offset_s=offset)
         self._events.clear()
         self.commands.take()            # a command from the last episode is not for this one
         holding, seq, next_frame = True, 0, 0.0
@@ -187,7 +188,8 @@ class SimNode:
                         # Frozen or starved: go on in real time from here rather than race to catch up.
                         wall0 -= ahead
                         self.overruns += 1
-            result = referee.finish(time.perf_counter() - started).summary()
+            run = referee.finish(time.perf_counter() - started)
+            result = run.summary()
         finally:
             frames.close()
             self.frames_skipped += frames.skipped
@@ -195,6 +197,7 @@ class SimNode:
         self.clock_s = offset + tank.time_s
         self._publish_event("episode_finished", self.clock_s, **{k: v for k, v in result.items()
                                                                   if k != "time_to_grasp_s"})
+        self.runs.append(run)
         return result
 
     def _publish_frame(self, seq: int, stamp_ns: int, truth: bytes, frame) -> None:
@@ -205,7 +208,8 @@ class SimNode:
     def _publish_event(self, kind: str, time_s: float, **data) -> None:
         self._pub_events.put(to_json({"kind": kind, "time_s": time_s, "data": data}))
 
-    def run(self, episodes: int, seed: int, time_limit_s: float, report: Path | None) -> dict:
+    def run(self, episodes: int, seed: int, time_limit_s: float, report: Path | None,
+            html_dir: Path | None = None) -> dict:
         results = []
         self._last_cmd = (0.0, None)
         for k in range(episodes):
@@ -230,6 +234,10 @@ class SimNode:
         if report is not None:
             report.parent.mkdir(parents=True, exist_ok=True)
             report.write_text(json.dumps(summary, indent=1))
+        if html_dir is not None:
+            from dyngrasp.eval.report import write_catch_report
+
+            progress(f"sim: report {write_catch_report(html_dir, summary, self.runs)}")
         return summary
 
     def close(self) -> None:

@@ -37,3 +37,4 @@ def test_demo_over_zenoh_catches_fish(tmp_path):
     assert result["attempt_success_rate"] >= MIN_ATTEMPT_SUCCESS
     assert result["malformed_commands"] == 0
     assert "caught fish" in done.stderr      # live progress was shown
+    assert (tmp_path / "report" / "index.html").stat().st_size > 0
