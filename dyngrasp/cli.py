@@ -72,7 +72,8 @@ def _eval_catch(args: argparse.Namespace) -> int:
                                    predictor=args.predictor)
         out = Path(args.out) if args.out else None
         result = catch.run_catch(cfg, args.episodes, args.seed, args.time_limit, out,
-                                 Path(args.report) if args.report else None)
+                                 Path(args.report) if args.report else None,
+                                 Path(args.video) if args.video else None)
     if not args.json:
         result = {k: v for k, v in result.items() if k != "per_episode"}
     emit(result, args.json, "dyngrasp eval catch")
@@ -245,6 +246,8 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--out", default="runs/catch", help="where each episode's config is saved")
     c.add_argument("--replay", help="rerun one saved episode config")
     c.add_argument("--report", help="write an HTML report with plots into this folder")
+    c.add_argument("--video", help="write FILE.mp4: the tank and the wrist view with grasps "
+                                   "(one file per episode: FILE_000.mp4, ...)")
     c.add_argument("--json", action="store_true", help="print one JSON object last")
     c.set_defaults(func=_eval_catch)
 

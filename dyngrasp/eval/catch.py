@@ -71,7 +71,8 @@ def make_controller(cfg: CellConfig, robot: RobotModel,
 class CatchEpisode:
     """One episode: the cell, the controller, and the truth-side referee."""
 
-    def __init__(self, cfg: CellConfig, seed: int, time_limit_s: float, narrate: bool = False):
+    def __init__(self, cfg: CellConfig, seed: int, time_limit_s: float, narrate: bool = False,
+                 video: Path | None = None):
         self.cfg, self.seed, self.time_limit_s = cfg, seed, time_limit_s
         self.tank = FishTank(cfg, seed=seed)
         self.robot = RobotModel(cfg.robot)
@@ -82,6 +83,13 @@ class CatchEpisode:
         self.controller = make_controller(cfg, self.robot, on_event=self.events.append)
         self.referee = Referee(self.tank, cfg.robot.gripper.closing_time_s,
                                narrate=progress if narrate else None)
+        self.video = None
+        if video is not None:
+            from dyngrasp.eval.video import CatchVideo
+
+            tank = cfg.sim.tank
+            fps = 1.0 / max(cfg.controller.perception_latency_s, 1.0 / cfg.robot.camera.rate_hz)
+            self.video = CatchVideo(video, self.tank.model, [*tank.center_xy, tank.water_z], fps)
 
     def run(self) -> EpisodeResult:
         tank, ctrl, servo, referee = self.tank, self.controller, self.servo, self.referee
@@ -96,7 +104,10 @@ class CatchEpisode:
             if t >= next_frame:
                 next_frame += cam_period
                 if t >= busy_until:  # the perception node takes only the newest frame when free
-                    result = self.perception.detect(tank.capture())
+                    frame = tank.capture()
+                    result = self.perception.detect(frame)
+                    if self.video is not None:
+                        self._film(frame, result)
                     ready = t + max(latency, result.compute_s)
                     busy_until = ready
                     pending.append((ready, result))
@@ -118,8 +129,16 @@ class CatchEpisode:
             referee.on_servo_status(cmd.status.name.lower())
             referee.after_step()
         result = referee.finish(time.perf_counter() - wall)
+        if self.video is not None:
+            self.video.close()
         tank.close()
         return result
+
+    def _film(self, frame, result) -> None:
+        cam_T_base = np.linalg.inv(frame.base_T_cam)
+        target = self.controller.target
+        tracked = None if target is None else cam_T_base[:3, :3] @ target[:3, 3] + cam_T_base[:3, 3]
+        self.video.add(self.tank.data, frame.rgb, frame.K, result.grasps.translations, tracked)
 
 
 def with_overrides(cfg: CellConfig, **kw) -> CellConfig:
@@ -160,7 +179,8 @@ def aggregate(episodes: list[dict], settings: dict) -> dict:
 
 
 def run_catch(cfg: CellConfig, episodes: int, seed: int, time_limit_s: float,
-              out_dir: Path | None = None, report_dir: Path | None = None) -> dict:
+              out_dir: Path | None = None, report_dir: Path | None = None,
+              video: Path | None = None) -> dict:
     """Run seeded episodes; save each one's config so that --replay reruns it; with report_dir
     write an HTML report there."""
     c = cfg.controller
@@ -174,7 +194,9 @@ def run_catch(cfg: CellConfig, episodes: int, seed: int, time_limit_s: float,
             out_dir.mkdir(parents=True, exist_ok=True)
             (out_dir / f"episode_{k:03d}.json").write_text(json.dumps(
                 {"seed": ep_seed, "time_limit_s": time_limit_s, "cell": cfg.model_dump()}, indent=1))
-        run = CatchEpisode(cfg, ep_seed, time_limit_s).run()
+        film = None if video is None else \
+            video if episodes == 1 else video.with_name(f"{video.stem}_{k:03d}{video.suffix}")
+        run = CatchEpisode(cfg, ep_seed, time_limit_s, video=film).run()
         runs.append(run)
         ep = run.summary()
         results.append(ep)
