@@ -46,7 +46,8 @@ class ControlNode:
         self.servo = Servo(self.robot, cfg.servo, cfg.ik)
         self._events: deque[Event] = deque()
         self.ctrl = make_controller(cfg, self.robot, on_event=self._events.append)
-        self.states = Inbox(msg.decoder(msg.RobotState))
+        self.states = Inbox(msg.decoder(msg.RobotState),
+                            precheck=lambda data: msg.check_header(data, msg.RobotState))
         self.grasps = Inbox(msg.decoder(msg.Grasps))
         self._lock = threading.Lock()     # queryables change what the loop reads
         self.active, self.stopped = True, False

@@ -189,3 +189,16 @@ def decoder(cls: type[_Body]):
             raise MessageError(f"expected {cls.__name__}, got {type(body).__name__}")
         return header, body
     return decode_only
+
+
+def check_header(data: bytes, cls: type[_Body]) -> None:
+    """The cheap part of `decode`: size, magic, version and type (for newest-only inboxes)."""
+    if len(data) < _HEADER.size + 3:
+        raise MessageError(f"truncated: {len(data)} bytes is shorter than a header")
+    magic, version, mtype = struct.unpack_from("<4sHH", data, 0)
+    if magic != MAGIC:
+        raise MessageError(f"not a dyngrasp message (magic {bytes(magic)!r})")
+    if version != VERSION:
+        raise MessageError(f"wire version {version}, this build reads {VERSION}")
+    if mtype != int(cls.TYPE):
+        raise MessageError(f"expected {cls.__name__}, got message type {mtype}")

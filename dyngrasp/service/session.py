@@ -76,11 +76,15 @@ def from_json(payload: bytes) -> Any:
 class Inbox(Generic[T]):
     """Keeps the newest decoded sample of one key; counts the malformed and the overwritten.
 
-    `decode` runs on Zenoh's thread and raises MessageError for a bad payload, which is
-    counted and dropped, never raised into the node."""
+    `decode` raises MessageError for a bad payload, which is counted and dropped, never raised
+    into the node. It runs on Zenoh's thread; or, given `precheck` (a cheap header check run on
+    Zenoh's thread instead), in `take` on the reader's thread. Then a sample overwritten before
+    it is taken is counted as overwritten without being fully decoded, and the callback holds
+    the GIL for a copy only, which is what a 500 Hz loop wants."""
 
-    def __init__(self, decode: Callable[[bytes], T]):
-        self._decode = decode
+    def __init__(self, decode: Callable[[bytes], T], precheck: Callable[[bytes], None] | None = None):
+        self._decode, self._precheck = decode, precheck
+        self._lazy = precheck is not None
         self._lock = threading.Lock()
         self._new = threading.Event()
         self._value: T | None = None
@@ -88,13 +92,20 @@ class Inbox(Generic[T]):
         self.last_error = ""
 
     def __call__(self, sample: zenoh.Sample) -> None:
-        try:
-            value = self._decode(sample.payload.to_bytes())
-        except MessageError as err:
-            with self._lock:
-                self.malformed += 1
-                self.last_error = str(err)
-            return
+        payload = sample.payload.to_bytes()
+        if self._lazy:
+            try:
+                self._precheck(payload)
+            except MessageError as err:
+                self._count_malformed(err)
+                return
+            value = payload
+        else:
+            try:
+                value = self._decode(payload)
+            except MessageError as err:
+                self._count_malformed(err)
+                return
         with self._lock:
             if self._new.is_set():
                 self.overwritten += 1
@@ -102,13 +113,25 @@ class Inbox(Generic[T]):
             self.received += 1
             self._new.set()
 
+    def _count_malformed(self, err: MessageError) -> None:
+        with self._lock:
+            self.malformed += 1
+            self.last_error = str(err)
+
     def take(self) -> T | None:
-        """The newest sample not taken yet, or None."""
+        """The newest sample not taken yet, or None (also when a lazy one is malformed)."""
         with self._lock:
             if not self._new.is_set():
                 return None
             self._new.clear()
-            return self._value
+            value = self._value
+        if not self._lazy:
+            return value
+        try:
+            return self._decode(value)
+        except MessageError as err:
+            self._count_malformed(err)
+            return None
 
     def wait(self, timeout_s: float) -> T | None:
         self._new.wait(timeout_s)

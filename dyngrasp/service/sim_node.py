@@ -91,7 +91,8 @@ class SimNode:
         self.cfg, self.session, self.realtime = cfg, session, realtime
         self.keys = CellKeys(cfg.name, cfg.service.camera)
         self.stop = threading.Event()
-        self.commands = Inbox(msg.decoder(msg.JointCommand))
+        self.commands = Inbox(msg.decoder(msg.JointCommand),
+                              precheck=lambda data: msg.check_header(data, msg.JointCommand))
         self._events: deque = deque()
         self.malformed_events = 0
         s, k = session, self.keys

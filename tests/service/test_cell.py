@@ -107,7 +107,7 @@ def test_malformed_messages_are_counted_and_dropped(cell):
     after = wait_until(lambda: (s := _status(client)) and s["inputs"]["robot"]["malformed"]
                        >= before["robot"]["malformed"] + 2 and s, 10, "malformed counts")
     assert after["inputs"]["perception"]["malformed"] >= before["perception"]["malformed"] + 1
-    assert "expected RobotState" in after["inputs"]["robot"]["last_error"]
+    assert "expected RobotState" in after["inputs"]["robot"]["last_error"]  # header checked on arrival
     assert after["inputs"]["robot"]["ok"]
 
 

@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from dyngrasp.exceptions import MessageError
+from dyngrasp.service import messages as msg
 from dyngrasp.service.messages import (Grasps, JointCommand, MessageType, RgbdFrame, RobotState,
                                        decode, encode)
 
@@ -54,3 +55,34 @@ def test_non_finite_and_misshapen_arrays_are_refused():
 
 def test_message_types_are_stable_numbers():
     assert [int(t) for t in MessageType] == [1, 2, 3, 4]
+
+
+class _Sample:
+    """Stands in for a zenoh.Sample: .payload.to_bytes()."""
+
+    def __init__(self, data: bytes):
+        self.payload, self._data = self, data
+
+    def to_bytes(self) -> bytes:
+        return self._data
+
+
+def _sample(data: bytes) -> _Sample:
+    return _Sample(data)
+
+
+def test_a_prechecked_inbox_counts_bad_headers_on_arrival_and_decodes_on_take():
+    from dyngrasp.service.session import Inbox
+
+    inbox = Inbox(msg.decoder(msg.RobotState), precheck=lambda d: msg.check_header(d, msg.RobotState))
+    good = msg.encode(msg.RobotState(np.zeros(7), np.zeros(7), np.array([0.08])), 5, 10, "base")
+    inbox(_sample(b"junk"))
+    inbox(_sample(msg.encode(msg.JointCommand(np.zeros(7), np.zeros(7), np.zeros(7), np.zeros(1)), 1, 1)))
+    assert inbox.malformed == 2 and inbox.take() is None
+    inbox(_sample(good))
+    inbox(_sample(good))
+    assert inbox.overwritten == 1
+    header, body = inbox.take()
+    assert header.seq == 5 and body.q.shape == (7,)
+    inbox(_sample(good[:-3]))                  # header fine, arrays truncated: caught on take
+    assert inbox.take() is None and inbox.malformed == 3 and "truncated" in inbox.last_error
