@@ -119,7 +119,8 @@ def _sim(args: argparse.Namespace) -> int:
                  Path(args.html) if args.html else None)
         return 0
 
-    return serve(cfg, "sim", lambda s: SimNode(cfg, s, realtime=not args.no_realtime), run, listen=True)
+    return serve(cfg, "sim", lambda s: SimNode(cfg, s, realtime=not args.no_realtime), run, listen=True,
+                 user="robot")
 
 
 def _perceive(args: argparse.Namespace) -> int:

@@ -38,7 +38,7 @@ def _flood(cfg_json: str, keys: list[str], rate_hz: float, stop_s: float) -> Non
     from dyngrasp.config import CellConfig
 
     cfg = CellConfig.model_validate_json(cfg_json)
-    session = open_session(cfg.service, robot=cfg.name, user="sim")
+    session = open_session(cfg.service, robot=cfg.name, user="robot")
     pubs = [session.declare_publisher(k) for k in keys]
     junk = [b"garbage", b"DGRP" + bytes(40), msg.MAGIC + struct.pack("<HH", 9, 1) + bytes(30)]
     period, n = 1.0 / rate_hz, 0
@@ -149,7 +149,7 @@ def run(cfg: CellConfig, duration_s: float = 10.0, frames: int = 30, flood_hz: f
     cell.mkdir(parents=True, exist_ok=True)
     path = cell / "cell.json"
     path.write_text(cfg.model_dump_json())
-    session = open_session(cfg.service, listen=True, robot=cfg.name, user="sim")
+    session = open_session(cfg.service, listen=True, robot=cfg.name, user="robot")
     nodes = [subprocess.Popen([sys.executable, "-m", "dyngrasp.cli", n, "--config", str(path)],
                               stdout=sys.stderr, stderr=sys.stderr) for n in ("control", "perceive")]
     try:

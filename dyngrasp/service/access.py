@@ -2,7 +2,8 @@
 
 With `service.auth.users_file` set, every session authenticates with a user and password from
 that file (Zenoh usrpwd) and every node enforces, on what it receives:
-- only `sim` publishes robot state, camera frames and truth; only `control` publishes robot
+- only `robot` (the robot process, `dyngrasp sim` here) publishes robot state, camera frames
+  and truth; only `control` publishes robot
   commands, status and events; only `perceive` publishes grasps;
 - only `control` and the configured operators query `controller/cmd/**` and `controller/config`.
 """
@@ -36,7 +37,7 @@ def read_users(path: str) -> dict[str, str]:
 
 def acl_rules(keys: CellKeys, users: list[str], operators: tuple[str, ...]) -> dict:
     """Zenoh access_control config: default allow, and deny rules on the cell's owned keys."""
-    owners = {"sim": [keys.robot_state, keys.rgbd, keys.truth, keys.sim_events],
+    owners = {"robot": [keys.robot_state, keys.rgbd, keys.truth, keys.sim_events],
               "control": [keys.robot_command, keys.status, keys.events],
               "perceive": [keys.grasps, keys.perception_status]}
     rules, subjects, policies = [], [], []

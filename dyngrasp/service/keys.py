@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-COMPONENTS = ("sim", "perceive", "control")
+COMPONENTS = ("robot", "perceive", "control")   # liveliness tokens and Zenoh users
 COMMANDS = ("activate", "deactivate", "home", "stop")
 
 

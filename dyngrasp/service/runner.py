@@ -11,12 +11,13 @@ from dyngrasp.eval.reporting import progress
 from dyngrasp.service.session import open_session
 
 
-def serve(cfg: CellConfig, name: str, make_node: Callable, run: Callable, listen: bool = False):
+def serve(cfg: CellConfig, name: str, make_node: Callable, run: Callable, listen: bool = False,
+          user: str | None = None):
     """Open the session, build the node, run it until it returns or SIGTERM/SIGINT arrives.
 
     The node's `stop` event is what the signals set; its `shutdown` (or `close`) runs before the
     session is closed, so that the interpreter never hangs on a live callback at exit."""
-    session = open_session(cfg.service, listen=listen, robot=cfg.name, user=name)
+    session = open_session(cfg.service, listen=listen, robot=cfg.name, user=user or name)
     node = None
     try:
         node = make_node(session)

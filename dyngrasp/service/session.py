@@ -13,7 +13,7 @@ from dyngrasp.exceptions import ConfigError, MessageError
 from dyngrasp.service.access import auth_settings
 
 JSON = "application/json"
-NODE_USERS = ("sim", "perceive", "control")
+NODE_USERS = ("robot", "perceive", "control")
 T = TypeVar("T")
 
 

@@ -105,7 +105,7 @@ class SimNode:
                                              congestion_control=zenoh.CongestionControl.DROP)
         self._pub_truth = s.declare_publisher(k.truth, encoding=JSON)
         self._pub_events = s.declare_publisher(k.sim_events, encoding=JSON)
-        self._token = s.liveliness().declare_token(k.alive("sim"))
+        self._token = s.liveliness().declare_token(k.alive("robot"))
         self.clock_s = 0.0
         self.watchdog_holds = self.overruns = self.frames_skipped = 0
         self.runs: list = []

@@ -18,7 +18,7 @@ from tests.service.cell import Cell, wait_until
 
 pytestmark = pytest.mark.service
 
-USERS = {"sim": "s-pw", "perceive": "p-pw", "control": "c-pw", "operator": "o-pw", "viewer": "v-pw"}
+USERS = {"robot": "r-pw", "perceive": "p-pw", "control": "c-pw", "operator": "o-pw", "viewer": "v-pw"}
 
 
 @pytest.fixture(scope="module")
