@@ -73,7 +73,7 @@ def _eval_catch(args: argparse.Namespace) -> int:
         out = Path(args.out) if args.out else None
         result = catch.run_catch(cfg, args.episodes, args.seed, args.time_limit, out,
                                  Path(args.report) if args.report else None,
-                                 Path(args.video) if args.video else None)
+                                 Path(args.video) if args.video else None, args.rerun)
     if not args.json:
         result = {k: v for k, v in result.items() if k != "per_episode"}
     emit(result, args.json, "dyngrasp eval catch")
@@ -119,7 +119,8 @@ def _sim(args: argparse.Namespace) -> int:
                  Path(args.html) if args.html else None)
         return 0
 
-    return serve(cfg, "sim", lambda s: SimNode(cfg, s, realtime=not args.no_realtime), run, listen=True,
+    return serve(cfg, "sim", lambda s: SimNode(cfg, s, realtime=not args.no_realtime, viewer=args.viewer),
+                 run, listen=True,
                  user="robot")
 
 
@@ -247,6 +248,9 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--out", default="runs/catch", help="where each episode's config is saved")
     c.add_argument("--replay", help="rerun one saved episode config")
     c.add_argument("--report", help="write an HTML report with plots into this folder")
+    c.add_argument("--rerun", nargs="?", const="spawn", metavar="FILE.rrd",
+                   help="log the episode to Rerun: record to FILE.rrd, or without a file spawn a viewer "
+                        "(needs the rerun extra)")
     c.add_argument("--video", help="write FILE.mp4: the tank and the wrist view with grasps "
                                    "(one file per episode: FILE_000.mp4, ...)")
     c.add_argument("--json", action="store_true", help="print one JSON object last")
@@ -289,6 +293,7 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--html", help="write an HTML report with plots into this folder")
     sim.add_argument("--wait-for", default="", help="comma-separated nodes to wait for first")
     sim.add_argument("--no-realtime", action="store_true", help="run as fast as it can")
+    sim.add_argument("--viewer", action="store_true", help="open the MuJoCo viewer (needs a display)")
     sim.set_defaults(func=_sim)
 
     perceive = node("perceive", "the perception node: newest wrist frame in, grasps out",

@@ -72,7 +72,8 @@ class CatchEpisode:
     """One episode: the cell, the controller, and the truth-side referee."""
 
     def __init__(self, cfg: CellConfig, seed: int, time_limit_s: float, narrate: bool = False,
-                 video: Path | None = None):
+                 video: Path | None = None, rerun: Path | str | None = None):
+        """video: an mp4 to film into; rerun: an .rrd to record to, or "spawn" for a viewer."""
         self.cfg, self.seed, self.time_limit_s = cfg, seed, time_limit_s
         self.tank = FishTank(cfg, seed=seed)
         self.robot = RobotModel(cfg.robot)
@@ -90,6 +91,11 @@ class CatchEpisode:
             tank = cfg.sim.tank
             fps = 1.0 / max(cfg.controller.perception_latency_s, 1.0 / cfg.robot.camera.rate_hz)
             self.video = CatchVideo(video, self.tank.model, [*tank.center_xy, tank.water_z], fps)
+        self.live = None
+        if rerun is not None:
+            from dyngrasp.eval.live_view import LiveView
+
+            self.live = LiveView(None if rerun == "spawn" else Path(rerun))
 
     def run(self) -> EpisodeResult:
         tank, ctrl, servo, referee = self.tank, self.controller, self.servo, self.referee
@@ -108,6 +114,8 @@ class CatchEpisode:
                     result = self.perception.detect(frame)
                     if self.video is not None:
                         self._film(frame, result)
+                    if self.live is not None:
+                        self.live.frame(t, frame, result.grasps_in_base())
                     ready = t + max(latency, result.compute_s)
                     busy_until = ready
                     pending.append((ready, result))
@@ -115,6 +123,8 @@ class CatchEpisode:
             while pending and pending[0][0] <= t:
                 ctrl.on_perception(pending.popleft()[1], t, base_T_tcp)
             goal = ctrl.step(t, base_T_tcp, tank.gripper.width)
+            if self.live is not None:
+                self._show(t, base_T_tcp, goal)
             while self.events:
                 e = self.events.popleft()
                 referee.on_event(e.kind, e.time_s, e.data)
@@ -131,8 +141,18 @@ class CatchEpisode:
         result = referee.finish(time.perf_counter() - wall)
         if self.video is not None:
             self.video.close()
+        if self.live is not None:
+            self.live.close()
         tank.close()
         return result
+
+    def _show(self, t: float, base_T_tcp: np.ndarray, goal) -> None:
+        ctrl = self.controller
+        tracking = ctrl.target is not None
+        self.live.controller(t, ctrl.state.value, base_T_tcp[:3, 3],
+                             ctrl.target[:3, 3] if tracking else None,
+                             ctrl.prediction.position if tracking and ctrl.prediction is not None else None,
+                             goal.base_T_tcp[:3, 3] if tracking else None)
 
     def _film(self, frame, result) -> None:
         cam_T_base = np.linalg.inv(frame.base_T_cam)
@@ -180,7 +200,7 @@ def aggregate(episodes: list[dict], settings: dict) -> dict:
 
 def run_catch(cfg: CellConfig, episodes: int, seed: int, time_limit_s: float,
               out_dir: Path | None = None, report_dir: Path | None = None,
-              video: Path | None = None) -> dict:
+              video: Path | None = None, rerun: str | None = None) -> dict:
     """Run seeded episodes; save each one's config so that --replay reruns it; with report_dir
     write an HTML report there."""
     c = cfg.controller
@@ -196,7 +216,10 @@ def run_catch(cfg: CellConfig, episodes: int, seed: int, time_limit_s: float,
                 {"seed": ep_seed, "time_limit_s": time_limit_s, "cell": cfg.model_dump()}, indent=1))
         film = None if video is None else \
             video if episodes == 1 else video.with_name(f"{video.stem}_{k:03d}{video.suffix}")
-        run = CatchEpisode(cfg, ep_seed, time_limit_s, video=film).run()
+        live = None if rerun is None or rerun == "spawn" or episodes == 1 else \
+            str(Path(rerun).with_name(f"{Path(rerun).stem}_{k:03d}{Path(rerun).suffix}"))
+        run = CatchEpisode(cfg, ep_seed, time_limit_s, video=film,
+                           rerun=rerun if live is None else live).run()
         runs.append(run)
         ep = run.summary()
         results.append(ep)

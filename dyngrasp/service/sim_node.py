@@ -10,6 +10,7 @@ the `oracle` perception baseline reads).
 from __future__ import annotations
 
 import json
+import os
 import threading
 import time
 from collections import deque
@@ -23,7 +24,7 @@ from dyngrasp.config import CellConfig
 from dyngrasp.eval.catch import aggregate
 from dyngrasp.eval.referee import Referee
 from dyngrasp.eval.reporting import progress
-from dyngrasp.exceptions import MessageError
+from dyngrasp.exceptions import DyngraspError, MessageError
 from dyngrasp.service import messages as msg
 from dyngrasp.service.keys import CellKeys
 from dyngrasp.service.session import JSON, Inbox, from_json, open_session, to_json
@@ -87,8 +88,14 @@ class FrameWorker:
 class SimNode:
     """Runs seeded episodes of the simulated cell on one Zenoh session."""
 
-    def __init__(self, cfg: CellConfig, session: zenoh.Session, realtime: bool = True):
+    def __init__(self, cfg: CellConfig, session: zenoh.Session, realtime: bool = True,
+                 viewer: bool = False):
+        """viewer: open MuJoCo's interactive viewer on the tank (needs a display)."""
         self.cfg, self.session, self.realtime = cfg, session, realtime
+        if viewer and not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
+            raise DyngraspError("sim --viewer needs a display (DISPLAY or WAYLAND_DISPLAY is unset); "
+                                "use eval catch --video or --rerun to see a headless run")
+        self.viewer = viewer
         self.keys = CellKeys(cfg.name, cfg.service.camera)
         self.stop = threading.Event()
         self.commands = Inbox(msg.decoder(msg.JointCommand),
@@ -142,6 +149,11 @@ class SimNode:
         self.commands.take()            # a command from the last episode is not for this one
         holding, seq, next_frame = True, 0, 0.0
         frames = FrameWorker(tank, self._publish_frame)
+        view = None
+        if self.viewer:
+            import mujoco.viewer
+
+            view = mujoco.viewer.launch_passive(tank.model, tank.data)
         wall0 = started = time.perf_counter()
         self._publish_event("episode_started", offset, seed=seed, fish=cfg.sim.fish.count)
         try:
@@ -181,6 +193,8 @@ class SimNode:
                 for _, fish in tank.caught_log[caught_before:]:
                     self._publish_event("caught", offset + tank.time_s, fish=fish,
                                         caught=len(referee.result.caught_fish))
+                if view is not None and seq % 16 == 0:       # ~30 Hz at 500 Hz states
+                    view.sync()
                 if self.realtime:
                     ahead = tank.time_s - (time.perf_counter() - wall0)
                     if ahead > 0:
@@ -192,6 +206,8 @@ class SimNode:
             run = referee.finish(time.perf_counter() - started)
             result = run.summary()
         finally:
+            if view is not None:
+                view.close()
             frames.close()
             self.frames_skipped += frames.skipped
             tank.close()

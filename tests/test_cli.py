@@ -1,0 +1,29 @@
+"""The command line: every command documents an example; clear errors instead of tracebacks."""
+
+import os
+import subprocess
+import sys
+
+import pytest
+
+from dyngrasp.cli import build_parser
+
+COMMANDS = [["bench", "motion"], ["bench", "perception"], ["bench", "service"], ["eval", "catch"],
+            ["docs", "config"], ["demo"], ["sim"], ["perceive"], ["control"], ["echo"], ["status"], ["call"]]
+
+
+@pytest.mark.parametrize("words", COMMANDS, ids=" ".join)
+def test_every_command_has_help_with_an_example(words, capsys):
+    with pytest.raises(SystemExit) as done:
+        build_parser().parse_args([*words, "--help"])
+    assert done.value.code == 0
+    out = capsys.readouterr().out
+    assert "example" in out and f"dyngrasp {' '.join(words)}" in out
+
+
+def test_sim_viewer_without_a_display_is_a_clear_error():
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    done = subprocess.run([sys.executable, "-m", "dyngrasp.cli", "sim", "--viewer", "--endpoint",
+                           "tcp/127.0.0.1:7"], capture_output=True, text=True, env=env, timeout=60)
+    assert done.returncode == 2
+    assert "needs a display" in done.stderr and "Traceback" not in done.stderr
