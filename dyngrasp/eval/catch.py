@@ -8,12 +8,14 @@ closing time. Ground truth is used here only to score and explain attempts (`ref
 from __future__ import annotations
 
 import json
+import sys
 import time
 from collections import deque
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
+from tqdm import tqdm
 
 from dyngrasp.config import CellConfig, WorkspaceConfig, parse_config
 from dyngrasp.control.algorithm1 import DynamicGraspController, Event
@@ -105,8 +107,16 @@ class CatchEpisode:
         next_frame, busy_until = 0.0, 0.0
         pending: deque = deque()
         wall = time.perf_counter()
+        # A bar over simulated seconds, on stderr and only on a terminal (logs stay clean).
+        bar = tqdm(total=round(self.time_limit_s), unit="sim s", desc=f"seed {self.seed}", leave=False,
+                   disable=None, file=sys.stderr)
+        shown = 0
         while tank.time_s < self.time_limit_s and tank.fish_remaining() > 0:
             t = tank.time_s
+            if int(t) > shown:
+                bar.update(int(t) - shown)
+                shown = int(t)
+                bar.set_postfix(caught=len(referee.result.caught_fish), attempts=len(referee.result.attempts))
             if t >= next_frame:
                 next_frame += cam_period
                 if t >= busy_until:  # the perception node takes only the newest frame when free
@@ -138,6 +148,7 @@ class CatchEpisode:
             tank.step(decimation)
             referee.on_servo_status(cmd.status.name.lower())
             referee.after_step()
+        bar.close()
         result = referee.finish(time.perf_counter() - wall)
         if self.video is not None:
             self.video.close()
