@@ -146,7 +146,9 @@ class ControlNode:
             self._publish_events()
             if now >= next_status or self.ctrl.state is not last_state:
                 last_state = self.ctrl.state
-                next_status = now + 1.0 / self.cfg.service.status_rate_hz
+                # On a fixed grid (no drift below the rate), restarted after a long stall.
+                period_s = 1.0 / self.cfg.service.status_rate_hz
+                next_status = max(next_status + period_s, now) if now >= next_status else next_status
                 self._pub_status.put(to_json(self.status()))
 
     def _robot_lost(self, reason: str) -> None:
