@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 
 # Offscreen GL rendering of the wrist camera where it exists (the ray-cast fallback differs).
@@ -138,6 +139,30 @@ def _control(args: argparse.Namespace) -> int:
 
     cfg = _cell(args)
     return serve(cfg, "control", lambda s: ControlNode(cfg, s), lambda n: n.run() or 0)
+
+
+def _router(args: argparse.Namespace) -> int:
+    import threading
+
+    import zenoh
+
+    from dyngrasp.eval.reporting import progress
+    from dyngrasp.service.session import router_config
+
+    cfg = _cell(args)
+    if cfg.service.auth.users_file is not None:
+        raise DyngraspError("router: not with service.auth yet: the access rules match the user of "
+                            "the link a message came over, and through a router that is the router")
+    stop = threading.Event()
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(sig, lambda *_: stop.set())
+    session = zenoh.open(router_config(cfg.service, args.listen, args.connect or [], cfg.name))
+    progress(f"router: listening on {', '.join(args.listen)}")
+    try:
+        stop.wait()
+    finally:
+        session.close()
+    return 0
 
 
 def _client(args: argparse.Namespace):
@@ -306,6 +331,13 @@ def build_parser() -> argparse.ArgumentParser:
     control.add_argument("--tracker", choices=["nearest", "association"], default=None)
     control.add_argument("--predictor", choices=["momentum", "kalman"], default=None)
     control.set_defaults(func=_control)
+
+    router = node("router", "a Zenoh router for cells that span hosts (nodes set service.peers to it)",
+                  "dyngrasp router --listen tcp/0.0.0.0:7446")
+    router.add_argument("--listen", action="append", default=None, required=True,
+                        help="endpoint to listen on (repeatable)")
+    router.add_argument("--connect", action="append", help="another router to connect to (repeatable)")
+    router.set_defaults(func=_router)
 
     echo = node("echo", "print what is published on a key (any dyngrasp message, decoded)",
                 "dyngrasp echo robot/state --count 3", client=True)

@@ -9,7 +9,8 @@ import pytest
 from dyngrasp.cli import build_parser
 
 COMMANDS = [["bench", "motion"], ["bench", "perception"], ["bench", "service"], ["eval", "catch"],
-            ["docs", "config"], ["demo"], ["sim"], ["perceive"], ["control"], ["echo"], ["status"], ["call"]]
+            ["docs", "config"], ["demo"], ["sim"], ["perceive"], ["control"], ["router"], ["echo"], ["status"],
+            ["call"]]
 
 
 @pytest.mark.parametrize("words", COMMANDS, ids=" ".join)

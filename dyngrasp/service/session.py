@@ -53,6 +53,24 @@ def zenoh_config(service: ServiceConfig, listen: bool, robot: str = "rizon4",
     return c
 
 
+def router_config(service: ServiceConfig, listen: list[str], connect: list[str], robot: str = "rizon4",
+                  user: str | None = None) -> zenoh.Config:
+    """A Zenoh router (no zenohd on PyPI: a Python session in router mode is one): it routes
+    between the nodes and clients that connect to it, and to the routers it connects to."""
+    c = zenoh.Config()
+    c.insert_json5("mode", '"router"')
+    c.insert_json5("scouting/multicast/enabled", "false")
+    c.insert_json5("listen/endpoints", json.dumps(listen))
+    c.insert_json5("connect/endpoints", json.dumps(connect))
+    c.insert_json5("transport/link/tx/lease", str(service.liveliness_lease_ms))
+    secured = auth_settings(service, robot, user, None)
+    if secured is not None:
+        usrpwd, acl = secured
+        c.insert_json5("transport/auth/usrpwd", json.dumps(usrpwd))
+        c.insert_json5("access_control", json.dumps(acl))
+    return c
+
+
 def open_session(service: ServiceConfig, listen: bool = False, robot: str = "rizon4",
                  user: str | None = None, password: str | None = None) -> zenoh.Session:
     """A session on the cell. With authentication on, `user` is the node's name or a client's
