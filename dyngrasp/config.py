@@ -229,7 +229,9 @@ class ControllerConfig(_Section):
     lost_after_s: float = Field(0.3, ge=0, le=2, description=(
         "A target unseen this long is lost (paper: 0, at once); meanwhile the prediction coasts."))
     empty_grasp_width_m: float = Field(0.004, ge=0, description="Closed narrower: nothing held.")
-    workspace_margin_m: float = Field(0.02, ge=0, description="Shrinks the tank for target choice.")
+    # The open pads reach 5 cm either side of the TCP: nearer a wall a finger meets the wall or
+    # a fish turning away from it (seeds 0-4, 8 fish: 0.02 gave 40/45 attempts, 0.06 40/42).
+    workspace_margin_m: float = Field(0.06, ge=0, description="Shrinks the tank for target choice.")
     kalman: KalmanConfig = KalmanConfig()
 
 
