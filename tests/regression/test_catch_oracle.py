@@ -16,10 +16,11 @@ pytestmark = pytest.mark.regression
 SEEDS = (0, 1)
 FISH = 3
 TIME_LIMIT_S = 60.0
-# Measured on these seeds: 6/6 fish, 6/8 attempts. One missed fish and an attempt success down
-# to 0.6 are tolerated (simulator builds differ in the last bits); less is a regression.
+# Measured on these seeds: 6/6 fish, 6/6 attempts (6/8 before targets kept 6 cm off the walls).
+# One missed fish and one failed attempt in six are tolerated (simulator builds differ in the
+# last bits); less is a regression.
 MIN_FISH_CAUGHT = 5
-MIN_ATTEMPT_SUCCESS = 0.6
+MIN_ATTEMPT_SUCCESS = 0.8
 
 
 @pytest.fixture(scope="module")
