@@ -2,7 +2,8 @@
 
 The same tank as the in-process oracle episodes; the processes run in real time and
 asynchronously, so the figures vary from run to run. Measured on seed 1 (three runs on the
-2-core machine): 3/3 fish each time, 3/5 attempts each time. The controller is starved of CPU
+2-core machine, before grasp targets were kept 6 cm off the walls): 3/3 fish each time, 3/5
+attempts each time; seeds 0-1 since: 6/6 fish and 6/7 attempts in each of two runs. The controller is starved of CPU
 there (tick p50 ~0.9 ms in the cell against ~0.37 ms alone), which costs attempts, so the floor
 on attempt success is set low; catching at least 2 of the 3 fish in 60 s is the check.
 """
