@@ -114,7 +114,7 @@ class SimNode:
         self._pub_events = s.declare_publisher(k.sim_events, encoding=JSON)
         self._token = s.liveliness().declare_token(k.alive("robot"))
         self.clock_s = 0.0
-        self.watchdog_holds = self.overruns = self.frames_skipped = 0
+        self.watchdog_holds = self.overruns = self.frames_skipped = self.stale_commands = 0
         self.runs: list = []
 
     def _on_event(self, sample: zenoh.Sample) -> None:
@@ -162,6 +162,9 @@ class SimNode:
                 self.clock_s = now
                 stamp_ns = int(round(now * 1e9))
                 got = self.commands.take()
+                if got is not None and now - got[0].stamp_ns * 1e-9 > cfg.service.command_stale_s:
+                    self.stale_commands += 1     # answers an old state (or another episode's)
+                    got = None
                 if got is not None:
                     header, cmd = got
                     self._last_cmd = (header.stamp_ns * 1e-9, cmd)
@@ -246,6 +249,7 @@ class SimNode:
                                       "watchdog_holds": self.watchdog_holds,
                                       "realtime_overruns": self.overruns,
                                       "frames_skipped": self.frames_skipped,
+                                      "stale_commands": self.stale_commands,
                                       "malformed_commands": self.commands.malformed,
                                       "malformed_events": self.malformed_events})
         if report is not None:

@@ -71,3 +71,24 @@ def wait_until(predicate, timeout_s: float, what: str, poll_s: float = 0.2):
             return last
         time.sleep(poll_s)
     raise AssertionError(f"timed out after {timeout_s} s waiting for {what} (last: {last!r})")
+
+
+def push_commands(client, q: np.ndarray, seconds: float = 1.0) -> None:
+    """Publish JointCommands to q on the client's cell for `seconds`, each stamped with the
+    newest robot state (the robot drops commands answering an old state)."""
+    from dyngrasp.service import messages as msg
+
+    newest = {"stamp_ns": None}
+
+    def on_state(sample):
+        newest["stamp_ns"] = msg.decode(sample.payload.to_bytes())[0].stamp_ns
+
+    sub = client.session.declare_subscriber(client.key("robot/state"), on_state)
+    command = msg.JointCommand(q, np.zeros(7), np.zeros(7), np.array([0.085]))
+    try:
+        wait_until(lambda: newest["stamp_ns"], 10, "robot state to stamp commands with")
+        for k in range(int(seconds / 0.01)):
+            client.session.put(client.key("robot/command"), msg.encode(command, k, newest["stamp_ns"], "base"))
+            time.sleep(0.01)
+    finally:
+        sub.undeclare()

@@ -14,7 +14,7 @@ from dyngrasp.eval.catch import with_overrides
 from dyngrasp.exceptions import DyngraspError
 from dyngrasp.service import messages as msg
 from dyngrasp.service.client import CellClient
-from tests.service.cell import Cell, wait_until
+from tests.service.cell import Cell, push_commands, wait_until
 
 pytestmark = pytest.mark.service
 
@@ -80,14 +80,7 @@ def test_only_the_controller_moves_the_arm(secured):
     q0 = _q(clients["viewer"])
     target = q0.copy()
     target[0] += 0.3
-    command = msg.JointCommand(target, np.zeros(7), np.zeros(7), np.array([0.085]))
-
-    def push(client):
-        for k in range(100):
-            client.session.put(client.key("robot/command"), msg.encode(command, k, 0, "base"))
-            time.sleep(0.01)
-
-    push(clients["viewer"])
+    push_commands(clients["viewer"], target)
     assert np.abs(_q(clients["viewer"]) - q0).max() < 0.01, "a viewer moved the arm"
-    push(clients["control"])
+    push_commands(clients["control"], target)
     assert abs(_q(clients["viewer"])[0] - q0[0]) > 0.05, "the control user could not move the arm"

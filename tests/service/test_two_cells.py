@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import time
 
 import numpy as np
 import pytest
@@ -11,7 +10,7 @@ import pytest
 from dyngrasp.config import CellConfig
 from dyngrasp.service import messages as msg
 from dyngrasp.service.client import CellClient
-from tests.service.cell import Cell, wait_until
+from tests.service.cell import Cell, push_commands, wait_until
 
 pytestmark = pytest.mark.service
 
@@ -19,13 +18,6 @@ pytestmark = pytest.mark.service
 def _q(client) -> np.ndarray | None:
     got = list(client.samples("robot/state", 1, 2.0))
     return msg.decode(got[0])[1].q if got else None
-
-
-def _push(client, q) -> None:
-    command = msg.JointCommand(q, np.zeros(7), np.zeros(7), np.array([0.085]))
-    for k in range(100):
-        client.session.put(client.key("robot/command"), msg.encode(command, k, 0, "base"))
-        time.sleep(0.01)
 
 
 def test_no_cross_talk(tmp_path):
@@ -45,10 +37,10 @@ def test_no_cross_talk(tmp_path):
         qb0 = wait_until(lambda: _q(cb), 60, "arm_b state over the shared network")
         target = qa0.copy()
         target[0] += 0.3
-        _push(ca, target)
+        push_commands(ca, target)
         assert abs(_q(ca)[0] - qa0[0]) > 0.05, "arm_a did not follow its own command"
         assert np.abs(_q(cb) - qb0).max() < 0.01, "arm_a's command moved arm_b"
-        _push(cb, target)
+        push_commands(cb, target)
         assert abs(_q(cb)[0] - qb0[0]) > 0.05, "arm_b did not follow its own command"
     finally:
         ca.close()
