@@ -156,7 +156,7 @@ def _router(args: argparse.Namespace) -> int:
     stop = threading.Event()
     for sig in (signal.SIGTERM, signal.SIGINT):
         signal.signal(sig, lambda *_: stop.set())
-    session = zenoh.open(router_config(cfg.service, args.listen, args.connect or [], cfg.name))
+    session = zenoh.open(router_config(cfg.service, args.listen, args.connect or []))
     progress(f"router: listening on {', '.join(args.listen)}")
     try:
         stop.wait()

@@ -30,7 +30,7 @@ from dyngrasp.eval.catch import with_overrides
 from dyngrasp.eval.reporting import progress
 from dyngrasp.service import messages as msg
 from dyngrasp.service.keys import CellKeys
-from dyngrasp.service.session import open_session
+from dyngrasp.service.session import open_session, wait_alive
 
 
 def _flood(cfg_json: str, keys: list[str], rate_hz: float, stop_s: float) -> None:
@@ -153,7 +153,7 @@ def run(cfg: CellConfig, duration_s: float = 10.0, frames: int = 30, flood_hz: f
     nodes = [subprocess.Popen([sys.executable, "-m", "dyngrasp.cli", n, "--config", str(path)],
                               stdout=sys.stderr, stderr=sys.stderr) for n in ("control", "perceive")]
     try:
-        _wait_alive(session, cfg, ("control", "perceive"))
+        wait_alive(session, CellKeys(cfg.name, cfg.service.camera), ("control", "perceive"), 60.0)
         progress("bench service: nodes up; transport of wrist frames through perception")
         overhead = _transport(cfg, session, frames, seed)
         robot = _Robot(cfg, session)
@@ -198,15 +198,3 @@ def run(cfg: CellConfig, duration_s: float = 10.0, frames: int = 30, flood_hz: f
 
 def _rate(times: list[float], duration_s: float) -> float:
     return float((len(times) - 1) / (times[-1] - times[0])) if len(times) > 1 else 0.0
-
-
-def _wait_alive(session, cfg: CellConfig, names, timeout_s: float = 60.0) -> None:
-    keys = CellKeys(cfg.name, cfg.service.camera)
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        up = {str(r.ok.key_expr).rsplit("/", 1)[-1] for r in session.liveliness().get(keys.alive("*"), timeout=1.0)
-              if r.ok is not None}
-        if set(names) <= up:
-            return
-        time.sleep(0.2)
-    raise TimeoutError(f"bench service: {', '.join(names)} did not come up in {timeout_s:.0f} s")

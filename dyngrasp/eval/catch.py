@@ -26,25 +26,10 @@ from dyngrasp.control.trackers import make_tracker
 from dyngrasp.eval.referee import FAILURE_CAUSES, EpisodeResult, Referee
 from dyngrasp.eval.reporting import progress
 from dyngrasp.geometry import make_T, top_down_R
+from dyngrasp.perception.factory import make_perception
 from robots.model import RobotModel
 from sim_fish.tank import FishTank
 
-
-
-def make_perception(name: str, tank: FishTank):
-    if name == "oracle":
-        from dyngrasp.perception.oracle import OraclePerception
-
-        return OraclePerception(tank.truth, tank.cfg.sim.tank.water_z,
-                                tank.cfg.robot.camera.min_range_m)
-    if name == "analytic":
-        from dyngrasp.perception.analytic_perception import AnalyticPerception
-
-        return AnalyticPerception(tank.cfg.perception, tank.cfg.robot.camera,
-                                  RobotModel(tank.cfg.robot).tcp_T_cam, seed=tank.seed)
-    raise NotImplementedError(
-        f"perception {name!r} arrives with the learned geometry module; use --perception "
-        "analytic or oracle")
 
 
 def target_region(cfg: CellConfig) -> WorkspaceBox:
@@ -81,7 +66,7 @@ class CatchEpisode:
         self.robot = RobotModel(cfg.robot)
         self.servo = Servo(self.robot, cfg.servo, cfg.ik)
         self.servo.reset(self.tank.arm.q)
-        self.perception = make_perception(cfg.controller.perception, self.tank)
+        self.perception = make_perception(cfg, self.tank.truth, seed=seed)
         self.events: deque[Event] = deque()
         self.controller = make_controller(cfg, self.robot, on_event=self.events.append)
         self.referee = Referee(self.tank, cfg.robot.gripper.closing_time_s,

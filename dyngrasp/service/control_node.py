@@ -33,6 +33,8 @@ from robots.model import RobotModel
 RESTART_ONLY = ("perception", "tracker", "predictor", "kalman", "buffer_size")
 LIMITED = ("JOINT_BOUND", "WORKSPACE_CLAMP", "HALT_FOR_SINGULARITY")
 MAX_CATCH_UP = 5
+COUNTED_EVENTS = {"track_started": "tracks", "attempt_started": "attempts", "gripper_closed": "closed",
+                  "missed": "missed", "released": "delivered", "lost": "lost", "aborted": "aborted"}
 
 
 class ControlNode:
@@ -218,8 +220,7 @@ class ControlNode:
     def _publish_events(self) -> None:
         while self._events:
             e = self._events.popleft()
-            key = {"track_started": "tracks", "attempt_started": "attempts", "gripper_closed": "closed",
-                   "missed": "missed", "released": "delivered", "lost": "lost", "aborted": "aborted"}.get(e.kind)
+            key = COUNTED_EVENTS.get(e.kind)
             if key:
                 self.counters[key] += 1
             self._pub_events.put(to_json({"kind": e.kind, "time_s": e.time_s, "data": e.data}))

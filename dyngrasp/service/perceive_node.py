@@ -16,6 +16,7 @@ import zenoh
 
 from dyngrasp.config import CellConfig
 from dyngrasp.exceptions import MessageError
+from dyngrasp.perception.factory import make_perception
 from dyngrasp.perception.frame import RGBDFrame
 from dyngrasp.service import messages as msg
 from dyngrasp.service.keys import CellKeys
@@ -56,21 +57,6 @@ class TruthFeed:
         return self._current.fish()
 
 
-def make_node_perception(cfg: CellConfig, truth: TruthFeed):
-    name = cfg.controller.perception
-    if name == "oracle":
-        from dyngrasp.perception.oracle import OraclePerception
-
-        return OraclePerception(truth, cfg.sim.tank.water_z, cfg.robot.camera.min_range_m)
-    if name == "analytic":
-        from dyngrasp.perception.analytic_perception import AnalyticPerception
-
-        from robots.model import RobotModel
-
-        return AnalyticPerception(cfg.perception, cfg.robot.camera, RobotModel(cfg.robot).tcp_T_cam)
-    raise NotImplementedError(f"perception {name!r} is not available yet; use analytic or oracle")
-
-
 class PerceiveNode:
     def __init__(self, cfg: CellConfig, session: zenoh.Session):
         self.cfg, self.session = cfg, session
@@ -78,7 +64,7 @@ class PerceiveNode:
         self.stop = threading.Event()
         self.frames = Inbox(msg.decoder(msg.RgbdFrame))
         self.truth = TruthFeed()
-        self.perception = make_node_perception(cfg, self.truth)
+        self.perception = make_perception(cfg, self.truth)
         self._subs = [session.declare_subscriber(k.rgbd, self.frames)]
         if self.perception.name == "oracle":
             self._subs.append(session.declare_subscriber(k.truth, self.truth))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import threading
+import time
 from typing import Any, Callable, Generic, TypeVar
 
 import zenoh
@@ -53,21 +54,16 @@ def zenoh_config(service: ServiceConfig, listen: bool, robot: str = "rizon4",
     return c
 
 
-def router_config(service: ServiceConfig, listen: list[str], connect: list[str], robot: str = "rizon4",
-                  user: str | None = None) -> zenoh.Config:
+def router_config(service: ServiceConfig, listen: list[str], connect: list[str]) -> zenoh.Config:
     """A Zenoh router (no zenohd on PyPI: a Python session in router mode is one): it routes
-    between the nodes and clients that connect to it, and to the routers it connects to."""
+    between the nodes and clients that connect to it, and to the routers it connects to.
+    Open cells only (`dyngrasp router` refuses service.auth)."""
     c = zenoh.Config()
     c.insert_json5("mode", '"router"')
     c.insert_json5("scouting/multicast/enabled", "false")
     c.insert_json5("listen/endpoints", json.dumps(listen))
     c.insert_json5("connect/endpoints", json.dumps(connect))
     c.insert_json5("transport/link/tx/lease", str(service.liveliness_lease_ms))
-    secured = auth_settings(service, robot, user, None)
-    if secured is not None:
-        usrpwd, acl = secured
-        c.insert_json5("transport/auth/usrpwd", json.dumps(usrpwd))
-        c.insert_json5("access_control", json.dumps(acl))
     return c
 
 
@@ -158,3 +154,23 @@ class Inbox(Generic[T]):
     def health(self) -> dict:
         return {"received": self.received, "malformed": self.malformed,
                 "overwritten": self.overwritten, "last_error": self.last_error}
+
+
+def alive(session: zenoh.Session, keys) -> set[str]:
+    """The components of the cell whose liveliness tokens are up now."""
+    return {str(r.ok.key_expr).rsplit("/", 1)[-1]
+            for r in session.liveliness().get(keys.alive("*"), timeout=1.0) if r.ok is not None}
+
+
+def wait_alive(session: zenoh.Session, keys, components, timeout_s: float,
+               stop: threading.Event | None = None) -> None:
+    """Block until the named components are up (so that none of their samples is missed)."""
+    deadline = time.monotonic() + timeout_s
+    while not (stop is not None and stop.is_set()):
+        missing = set(components) - alive(session, keys)
+        if not missing:
+            return
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"no {', '.join(sorted(missing))} node under {keys.prefix} "
+                               f"after {timeout_s:.0f} s")
+        time.sleep(0.1)

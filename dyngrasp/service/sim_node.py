@@ -27,7 +27,7 @@ from dyngrasp.eval.reporting import progress
 from dyngrasp.exceptions import DyngraspError, MessageError
 from dyngrasp.service import messages as msg
 from dyngrasp.service.keys import CellKeys
-from dyngrasp.service.session import JSON, Inbox, from_json, open_session, to_json
+from dyngrasp.service.session import JSON, Inbox, from_json, to_json, wait_alive
 from sim_fish.camera import WristCamera
 from sim_fish.tank import FishTank
 from sim_fish.truth import truth_to_json
@@ -126,16 +126,7 @@ class SimNode:
 
     def wait_for(self, components: list[str], timeout_s: float) -> None:
         """Block until the named nodes' liveliness tokens are up (so no sample is missed)."""
-        deadline = time.monotonic() + timeout_s
-        missing = set(components)
-        while missing and not self.stop.is_set():
-            for reply in self.session.liveliness().get(self.keys.alive("*"), timeout=1.0):
-                if reply.ok is not None:
-                    missing.discard(str(reply.ok.key_expr).rsplit("/", 1)[-1])
-            if missing and time.monotonic() > deadline:
-                raise TimeoutError(f"no {', '.join(sorted(missing))} node on {self.cfg.service.endpoint} "
-                                   f"after {timeout_s:.0f} s")
-            time.sleep(0.1)
+        wait_alive(self.session, self.keys, components, timeout_s, self.stop)
 
     def run_episode(self, seed: int, time_limit_s: float) -> dict:
         cfg = self.cfg

@@ -1,0 +1,24 @@
+"""The perception a cell config names (`controller.perception`), built in one place."""
+
+from __future__ import annotations
+
+from dyngrasp.config import CellConfig
+
+
+def make_perception(cfg: CellConfig, truth, seed: int = 0):
+    """truth: anything with `fish()` (GroundTruth, or TruthSnapshot over the wire); only the
+    `oracle` baseline reads it."""
+    name = cfg.controller.perception
+    if name == "oracle":
+        from dyngrasp.perception.oracle import OraclePerception
+
+        return OraclePerception(truth, cfg.sim.tank.water_z, cfg.robot.camera.min_range_m)
+    if name == "analytic":
+        from dyngrasp.perception.analytic_perception import AnalyticPerception
+        from robots.model import RobotModel
+
+        return AnalyticPerception(cfg.perception, cfg.robot.camera, RobotModel(cfg.robot).tcp_T_cam,
+                                  seed=seed)
+    raise NotImplementedError(
+        f"perception {name!r} arrives with the learned geometry module; use --perception "
+        "analytic or oracle")
