@@ -262,6 +262,21 @@ class AnalyticDetectorConfig(_Section):
     top_k: int = Field(100, ge=1, le=1000, description="Grasps kept after NMS (paper: top 100).")
 
 
+class LabelConfig(_Section):
+    """Analytic grasp labels of a mesh (GraspNet's recipe): points x views x angles x depths."""
+
+    points: int = Field(1000, ge=1, le=20000, description="Surface points labelled per object.")
+    views: int = Field(300, ge=1, le=2000, description="Approach views (Fibonacci sphere).")
+    angles: int = Field(12, ge=1, le=48, description="In-plane rotations about the approach.")
+    depths_m: tuple[PositiveFloat, ...] = (0.005, 0.01, 0.02, 0.03, 0.04)
+    friction_grid: tuple[PositiveFloat, ...] = Field(
+        (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0),
+        description="mu values tried; score = 1.1 - the smallest that holds (GraspNet).")
+    model_spacing_m: float = Field(0.003, gt=0, le=0.02, description="Contact model: surface samples this far apart.")
+    neighbours: int = Field(512, ge=16, le=4096, description="Model points looked at around a label point.")
+    min_points: int = Field(4, ge=1, description="Model points needed between the fingers.")
+
+
 class BoxConfig(_Section):
     """Axis-aligned box in a frame that the field using it names (m)."""
 
@@ -298,6 +313,7 @@ class PerceptionConfig(_Section):
         "Boxes in the TCP frame whose points are the robot itself."))
     gripper: GripperGeometryConfig = GripperGeometryConfig()
     analytic: AnalyticDetectorConfig = AnalyticDetectorConfig()
+    labels: LabelConfig = LabelConfig()
 
 
 class AuthConfig(_Section):

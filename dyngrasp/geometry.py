@@ -73,3 +73,17 @@ def is_finite_T(T: np.ndarray) -> bool:
         return False
     R = T[:3, :3]
     return bool(np.abs(R.T @ R - _EYE3).max() < 1e-6 and np.linalg.det(R) > 0)
+
+
+def grasp_rotations(approaches: np.ndarray, angles: int) -> np.ndarray:
+    """(M, angles, 3, 3) grasp-frame rotations: x = approach, y (closing) turned about x
+    through [0, pi) in equal steps, z = x cross y. A turn of pi gives the same grasp."""
+    a = approaches / np.linalg.norm(approaches, axis=1, keepdims=True)
+    ref = np.where((np.abs(a[:, 0]) < 0.9)[:, None], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
+    y0 = np.cross(a, ref)
+    y0 /= np.linalg.norm(y0, axis=1, keepdims=True)
+    z0 = np.cross(a, y0)
+    th = np.arange(angles) * np.pi / angles
+    y = np.cos(th)[None, :, None] * y0[:, None] + np.sin(th)[None, :, None] * z0[:, None]
+    a = np.broadcast_to(a[:, None], y.shape)
+    return np.stack([a, y, np.cross(a, y)], axis=3)

@@ -16,6 +16,7 @@ from scipy.spatial import cKDTree
 
 from dyngrasp.config import AnalyticDetectorConfig, GripperGeometryConfig
 from dyngrasp.exceptions import PerceptionInputError
+from dyngrasp.geometry import grasp_rotations
 from dyngrasp.grasp import GraspGroup
 from dyngrasp.perception.grasp_quality import evaluate
 
@@ -33,19 +34,6 @@ def estimate_normals(points: np.ndarray, k: int = 12, tree: cKDTree | None = Non
     flip = (normals * points).sum(axis=1) > 0
     normals[flip] *= -1.0
     return normals
-
-
-def _frames(approaches: np.ndarray, angles: int) -> np.ndarray:
-    """(M, angles, 3, 3) grasp rotations with x = approach, y turned about it in [0, pi)."""
-    a = approaches / np.linalg.norm(approaches, axis=1, keepdims=True)
-    ref = np.where((np.abs(a[:, 0]) < 0.9)[:, None], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
-    y0 = np.cross(a, ref)
-    y0 /= np.linalg.norm(y0, axis=1, keepdims=True)
-    z0 = np.cross(a, y0)
-    th = np.arange(angles) * np.pi / angles
-    y = np.cos(th)[None, :, None] * y0[:, None] + np.sin(th)[None, :, None] * z0[:, None]
-    a = np.broadcast_to(a[:, None], y.shape)
-    return np.stack([a, y, np.cross(a, y)], axis=3)
 
 
 def cluster(points: np.ndarray, tree: cKDTree, radius_m: float) -> np.ndarray:
@@ -122,7 +110,7 @@ class AnalyticDetector:
         # Approach into the surface; with a preferred direction, also along it.
         approaches = [-normals[seeds]] if approach is None else \
             [-normals[seeds], np.broadcast_to(np.asarray(approach, float), (len(seeds), 3))]
-        R = np.stack([_frames(a, cfg.angles) for a in approaches], axis=1)   # (S, V, A, 3, 3)
+        R = np.stack([grasp_rotations(a, cfg.angles) for a in approaches], axis=1)   # (S, V, A, 3, 3)
         n_seed, per_seed = len(seeds), R.shape[1] * R.shape[2]
         R = R.reshape(n_seed * per_seed, 3, 3)
         owner = np.repeat(np.arange(n_seed), per_seed)

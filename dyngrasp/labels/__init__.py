@@ -1,0 +1,1 @@
+"""Analytic grasp labels: what the geometry module learns from and what evaluation judges by."""
