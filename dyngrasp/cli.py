@@ -58,6 +58,18 @@ def _docs_config(args: argparse.Namespace) -> int:
     return 0
 
 
+def _eval_grasps(args: argparse.Namespace) -> int:
+    from dyngrasp.eval.grasps import run_grasps
+    from dyngrasp.eval.reporting import emit
+
+    result = run_grasps(load_config(args.config), args.objects, args.scenes, args.seed,
+                        args.detector, args.per_scene, args.scale, clear=not args.top1_only)
+    if not args.json:
+        result = {k: v for k, v in result.items() if k != "attempt_log"}
+    emit(result, args.json, "dyngrasp eval grasps")
+    return 0
+
+
 def _eval_catch(args: argparse.Namespace) -> int:
     from pathlib import Path
 
@@ -280,6 +292,23 @@ def build_parser() -> argparse.ArgumentParser:
                                    "(one file per episode: FILE_000.mp4, ...)")
     c.add_argument("--json", action="store_true", help="print one JSON object last")
     c.set_defaults(func=_eval_catch)
+    gr = ev_sub.add_parser(
+        "grasps", help="bin picking with the arm's gripper, judged by physics and analytic labels",
+        epilog="examples:\n  dyngrasp eval grasps --objects procedural --scenes 10 --seed 0 --json\n"
+               "  dyngrasp eval grasps --objects ~/meshes --scale 0.001 --scenes 5",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    gr.add_argument("--config", help="cell config YAML")
+    gr.add_argument("--objects", default="procedural",
+                    help="'procedural' (held-out shapes) or a folder searched for .obj/.stl meshes")
+    gr.add_argument("--scenes", type=int, default=10)
+    gr.add_argument("--seed", type=int, default=0)
+    gr.add_argument("--detector", choices=["analytic", "learned"], default="analytic")
+    gr.add_argument("--per-scene", type=int, default=6, help="objects dropped into each bin")
+    gr.add_argument("--scale", type=float, default=1.0, help="mesh units to metres (0.001 for mm)")
+    gr.add_argument("--top1-only", action="store_true",
+                    help="one grasp per scene instead of clearing the bin")
+    gr.add_argument("--json", action="store_true", help="print one JSON object last")
+    gr.set_defaults(func=_eval_grasps)
 
     def cell_args(p: argparse.ArgumentParser) -> None:
         p.add_argument("--config", help="cell config YAML (default: configs' defaults)")

@@ -256,10 +256,13 @@ class AnalyticDetectorConfig(_Section):
     depths_m: tuple[PositiveFloat, ...] = (0.015, 0.03)
     normal_neighbours: int = Field(12, ge=4, le=64)
     cluster_radius_m: float = Field(0.012, gt=0, le=0.1, description="Objects: points this close connect.")
-    neighbours: int = Field(64, ge=8, le=1024, description="Points looked at around a seed.")
+    neighbours: int = Field(1024, ge=8, le=4096, description="Points within reach looked at around a seed (nearest first).")
     max_friction: float = Field(1.0, gt=0, le=2, description="mu above this fails force closure.")
     min_points: int = Field(4, ge=2, description="Observed points needed between the fingers.")
     top_k: int = Field(100, ge=1, le=1000, description="Grasps kept after NMS (paper: top 100).")
+    outlier_radius_m: float = Field(0.012, ge=0, le=0.1, description=(
+        "Voxels with too few others this close are dropped (flying pixels); 0 keeps all."))
+    outlier_min_neighbours: int = Field(4, ge=1, le=100)
 
 
 class LabelConfig(_Section):

@@ -44,7 +44,7 @@ def _box(name: str, center, half, rgba="0.75 0.8 0.85 1") -> str:
     return f'<geom name="{name}" type="box" pos="{c}" size="{h}" rgba="{rgba}"/>'
 
 
-def _container(prefix: str, cx: float, cy: float, sx: float, sy: float, floor_z: float,
+def container_geoms(prefix: str, cx: float, cy: float, sx: float, sy: float, floor_z: float,
                height: float, wall: float = 0.01, rgba: str = "0.75 0.8 0.85 1") -> list[str]:
     """Floor and four walls of an open box with inner size sx x sy (m)."""
     hz = height / 2
@@ -84,8 +84,8 @@ def build_scene_xml(cfg: CellConfig, fish_poses: list[tuple[np.ndarray, float]])
     bx, by = tank.bin_center_xy
     bsx, bsy = tank.bin_size_xy
     bin_floor = tank.water_z + 0.02
-    geoms = _container("tank", cx, cy, sx, sy, tank.floor_z, wall_h)
-    geoms += _container("bin", bx, by, bsx, bsy, bin_floor, 0.08, rgba="0.35 0.55 0.35 1")
+    geoms = container_geoms("tank", cx, cy, sx, sy, tank.floor_z, wall_h)
+    geoms += container_geoms("bin", bx, by, bsx, bsy, bin_floor, 0.08, rgba="0.35 0.55 0.35 1")
     fish = "".join(fish_body_xml(i, p, yaw, sim.fish.friction) for i, (p, yaw) in enumerate(fish_poses))
     return f"""
 <mujoco model="dyngrasp_fish_tank">

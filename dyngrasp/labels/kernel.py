@@ -22,7 +22,7 @@ NO_GRASP = np.float32(np.inf)
 
 @njit(cache=True, fastmath=True)
 def _one_rotation(rel, nrm, n_own, obs, n_obs, Rm, depths, finger_w, finger_l, height,
-                  max_w, margin, min_points, mu_out, w_out, c_out, sx, sy, so):
+                  max_w, margin, min_points, check_collision, mu_out, w_out, c_out, sx, sy, so):
     """Fills mu_out/w_out/c_out (D,) for one rotation; sx/sy/so are scratch buffers."""
     half_h = 0.5 * height
     reach_y = max_w + finger_w   # centering moves a pad's outer face at most this far
@@ -69,7 +69,7 @@ def _one_rotation(rel, nrm, n_own, obs, n_obs, Rm, depths, finger_w, finger_l, h
         c = 0.5 * (lo + hi)
         half = 0.5 * width
         hit = False
-        for j in range(n):
+        for j in range(n if check_collision else 0):
             x, yc = sx[j], abs(sy[j] - c)
             if yc > half + finger_w:
                 continue
@@ -89,15 +89,16 @@ def _one_rotation(rel, nrm, n_own, obs, n_obs, Rm, depths, finger_w, finger_l, h
 
 @njit(parallel=True, cache=True)
 def label_grasps(rel, nrm, n_own, obs, n_obs, rotations, depths, finger_w, finger_l, height,
-                 max_w, margin, min_points):
+                 max_w, margin, min_points, check_collision=True):
     """Force-closure mu (inf: no grasp), width and centering shift, each (P, R, D) float32.
 
     rel (P, K, 3): own points relative to each grasp origin, valid up to n_own[p];
     nrm (P, K, 3): their outward normals; obs (P, Ko, 3), n_obs (P,): obstacle points
-    (other objects, the environment) relative to the same origins; rotations (R, 3, 3) with
-    columns x, y, z of the grasp frame.
+    (other objects, the environment) relative to the same origins; check_collision=False
+    skips the gripper's collision test (detection defers it to post-processing); rotations (R, 3, 3) with
+    columns x, y, z of the grasp frame, shared by all points, or (P, R, 3, 3) per point.
     """
-    P, R, D = rel.shape[0], rotations.shape[0], depths.shape[0]
+    P, R, D = rel.shape[0], rotations.shape[-3], depths.shape[0]
     mu = np.empty((P, R, D), np.float32)
     width = np.empty((P, R, D), np.float32)
     shift = np.empty((P, R, D), np.float32)
@@ -107,7 +108,8 @@ def label_grasps(rel, nrm, n_own, obs, n_obs, rotations, depths, finger_w, finge
         sy = np.empty(cap)
         so = np.empty(cap, np.int64)
         for r in range(R):
-            _one_rotation(rel[p], nrm[p], n_own[p], obs[p], n_obs[p], rotations[r], depths,
-                          finger_w, finger_l, height, max_w, margin, min_points,
+            Rm = rotations[r] if rotations.ndim == 3 else rotations[p, r]
+            _one_rotation(rel[p], nrm[p], n_own[p], obs[p], n_obs[p], Rm, depths,
+                          finger_w, finger_l, height, max_w, margin, min_points, check_collision,
                           mu[p, r], width[p, r], shift[p, r], sx, sy, so)
     return mu, width, shift

@@ -103,9 +103,10 @@ def contact_model(mesh: trimesh.Trimesh, spacing_m: float, seed: int) -> tuple[n
     return np.asarray(pts), np.asarray(mesh.face_normals[faces])
 
 
-def neighbourhoods(model: np.ndarray, origins: np.ndarray, k: int, radius: float):
+def neighbourhoods(model: np.ndarray, origins: np.ndarray, k: int, radius: float,
+                   tree: cKDTree | None = None):
     """Model points near each origin: (P, K) indices padded with 0, and how many are real."""
-    tree = cKDTree(model)
+    tree = tree or cKDTree(model)
     k = min(k, len(model))
     _, idx = tree.query(origins, k=k, distance_upper_bound=radius)
     idx = idx.reshape(len(origins), k)
@@ -134,11 +135,15 @@ def friction_scores(mu: np.ndarray, grid: tuple[float, ...]) -> np.ndarray:
 
 def run_kernel(own: np.ndarray, own_normals: np.ndarray, obstacles: np.ndarray | None,
                origins: np.ndarray, rotations: np.ndarray, depths: np.ndarray,
-               neighbours: int, gripper: GripperGeometryConfig, min_points: int):
-    """mu, width, shift (P, R, D) of grasps at `origins` with every rotation and depth."""
+               neighbours: int, gripper: GripperGeometryConfig, min_points: int,
+               per_origin: bool = False, check_collision: bool = True,
+               tree: cKDTree | None = None):
+    """mu, width, shift (P, R, D) of grasps at `origins` with every rotation and depth.
+    rotations: (..., 3, 3) shared by all origins, or with per_origin (P, ..., 3, 3) a set each.
+    tree: a KD-tree of `own`, when the caller has one."""
     g = gripper
     radius = reach_m(g)
-    idx, n_own = neighbourhoods(own, origins, neighbours, radius)
+    idx, n_own = neighbourhoods(own, origins, neighbours, radius, tree)
     rel = own[idx] - origins[:, None]
     nrm = own_normals[idx]
     if obstacles is not None and len(obstacles):
@@ -148,9 +153,10 @@ def run_kernel(own: np.ndarray, own_normals: np.ndarray, obstacles: np.ndarray |
         obs, n_obs = np.zeros((len(origins), 0, 3)), np.zeros(len(origins), np.int64)
     return label_grasps(np.ascontiguousarray(rel), np.ascontiguousarray(nrm), n_own.astype(np.int64),
                         np.ascontiguousarray(obs), n_obs.astype(np.int64),
-                        np.ascontiguousarray(rotations.reshape(-1, 3, 3)),
+                        np.ascontiguousarray(rotations.reshape(len(origins), -1, 3, 3) if per_origin
+                                             else rotations.reshape(-1, 3, 3)),
                         np.asarray(depths, np.float64), g.finger_width_m, g.finger_length_m,
-                        g.height_m, g.max_width_m, g.width_margin_m, min_points)
+                        g.height_m, g.max_width_m, g.width_margin_m, min_points, check_collision)
 
 
 class ObjectLabeler:

@@ -18,7 +18,8 @@ from dyngrasp.config import AnalyticDetectorConfig, GripperGeometryConfig
 from dyngrasp.exceptions import PerceptionInputError
 from dyngrasp.geometry import grasp_rotations
 from dyngrasp.grasp import GraspGroup
-from dyngrasp.perception.grasp_quality import evaluate
+from dyngrasp.labels.object_labels import run_kernel
+from dyngrasp.perception.postprocess import PostProcessor
 
 
 def estimate_normals(points: np.ndarray, k: int = 12, tree: cKDTree | None = None) -> np.ndarray:
@@ -63,6 +64,7 @@ class AnalyticDetector:
         self.gripper = gripper or GripperGeometryConfig()
         self.rng = np.random.default_rng(seed)
         self.last_timing_ms: dict[str, float] = {}
+        self.postprocess = PostProcessor(self.gripper, self.cfg.neighbours)
 
     def get_grasp(self, points: np.ndarray, colors: np.ndarray | None = None,
                   approach: np.ndarray | None = None, approach_thresh: float | None = None,
@@ -92,7 +94,16 @@ class AnalyticDetector:
         t0 = time.perf_counter()
         tree = cKDTree(points)
         normals = estimate_normals(points, cfg.normal_neighbours, tree)
-        labels = cluster(points, tree, cfg.cluster_radius_m)
+        if region_mask is None:
+            labels = cluster(points, tree, cfg.cluster_radius_m)
+        else:
+            # Objects are what lies in the region: the floor under them is not part of them
+            # (it would pull their centres of mass down); outside points get labels of their own.
+            inside = np.flatnonzero(region_mask)
+            labels = np.arange(len(points)) + len(points)
+            if len(inside):
+                labels[inside] = cluster(points[inside], cKDTree(points[inside]), cfg.cluster_radius_m)
+            labels = np.unique(labels, return_inverse=True)[1]
         centroids = np.zeros((labels.max() + 1, 3))
         np.add.at(centroids, labels, points)
         centroids /= np.bincount(labels)[:, None]
@@ -101,51 +112,46 @@ class AnalyticDetector:
         if len(candidates) == 0:
             return GraspGroup(), np.zeros((0, 3))
         seeds = self.rng.choice(candidates, size=min(cfg.seeds, len(candidates)), replace=False)
-        reach = g.max_width_m / 2 + g.finger_width_m + g.finger_length_m
-        k = min(cfg.neighbours, len(points))
-        _, nb = tree.query(points[seeds], k=k, distance_upper_bound=reach)
-        nb = nb.reshape(len(seeds), k)
-        present = nb < len(points)
-        nb = np.where(present, nb, 0)
         # Approach into the surface; with a preferred direction, also along it.
         approaches = [-normals[seeds]] if approach is None else \
             [-normals[seeds], np.broadcast_to(np.asarray(approach, float), (len(seeds), 3))]
         R = np.stack([grasp_rotations(a, cfg.angles) for a in approaches], axis=1)   # (S, V, A, 3, 3)
-        n_seed, per_seed = len(seeds), R.shape[1] * R.shape[2]
-        R = R.reshape(n_seed * per_seed, 3, 3)
-        owner = np.repeat(np.arange(n_seed), per_seed)
+        R = R.reshape(len(seeds), -1, 3, 3)
+        depths = np.asarray(cfg.depths_m, dtype=float)
+        # Collisions are checked after NMS on the top grasps only (the paper's post-processing).
+        mu, width, shift = run_kernel(points, normals, None, points[seeds], R, depths,
+                                      cfg.neighbours, g, cfg.min_points, per_origin=True,
+                                      check_collision=False, tree=tree)
+        ok = np.isfinite(mu) & (mu <= cfg.max_friction)
         if approach is not None and approach_thresh is not None:
             pref = np.asarray(approach, float) / np.linalg.norm(approach)
-            keep = R[:, :, 0] @ pref >= np.cos(approach_thresh)
-            R, owner = R[keep], owner[keep]
-        # Deepest first: among equally scored grasps NMS keeps the first, and a deeper grasp
-        # closes nearer the middle of the object.
-        depths = np.sort(np.asarray(cfg.depths_m, dtype=float))[::-1]
-        R, owner = np.repeat(R, len(depths), axis=0), np.repeat(owner, len(depths))
-        d = np.tile(depths, len(R) // len(depths))
-        rel = points[nb] - points[seeds][:, None]                              # (S, K, 3)
-        local = np.matmul(rel[owner], R)                                       # (C, K, 3)
-        n_local = np.matmul(normals[nb][owner], R)
-        mask = present[owner]
-        ev = evaluate(local, n_local, mask, d, g, cfg.min_points, collision_detection)
-        ok = np.flatnonzero(ev.valid & (ev.mu <= cfg.max_friction))
+            ok &= (R[:, :, :, 0] @ pref >= np.cos(approach_thresh))[:, :, None]
+        own, rot, dep = np.nonzero(ok)
         t2 = time.perf_counter()
         self.last_timing_ms = {"normals_clusters": 1e3 * (t1 - t0), "candidates": 1e3 * (t2 - t1),
-                               "nms": 0.0}
-        if len(ok) == 0:
+                               "nms": 0.0, "collision_centering": 0.0}
+        if len(own) == 0:
             return GraspGroup(), np.zeros((0, 3))
-        R, d, c, w, own = R[ok], d[ok], ev.center_y[ok], ev.width[ok], owner[ok]
-        t = points[seeds][own] + R[:, :, 1] * c[:, None]
+        Rg = R[own, rot]
+        d = depths[dep]
+        w = width[own, rot, dep].astype(float)
+        t = points[seeds][own] + Rg[:, :, 1] * shift[own, rot, dep][:, None]
         obj = labels[seeds][own]
         # Inference score of the paper: grasp score x (1 - stable score).
-        score = (1.1 - ev.mu[ok]) * (1.0 - stable_score(centroids[obj], t, R, obj))
-        rows = np.column_stack([score, w, np.full(len(ok), g.height_m), d,
-                                R.reshape(-1, 9), t, obj.astype(float)])
-        between = mask[ok] & (np.abs(local[ok][:, :, 1] - c[:, None]) <= w[:, None] / 2) \
-            & (local[ok][:, :, 0] <= d[:, None]) & (local[ok][:, :, 0] >= d[:, None] - g.finger_length_m)
-        col = colors[nb][own]
-        feats = (col * between[..., None]).sum(axis=1) / np.maximum(between.sum(axis=1), 1)[:, None]
+        score = (1.1 - mu[own, rot, dep]) * (1.0 - stable_score(centroids[obj], t, Rg, obj))
+        # Deepest first among equals: NMS keeps the first, and a deeper grasp closes nearer
+        # the middle of the object.
+        order = np.lexsort((-d, -score))
+        rows = np.column_stack([score, w, np.full(len(own), g.height_m), d,
+                                Rg.reshape(-1, 9), t, obj.astype(float)])[order]
+        # Colour of the grasp: the mean of the observed points nearest its centre.
+        _, near = tree.query(rows[:, 13:16], k=min(8, len(points)))
+        feats = colors[near.reshape(len(rows), -1)].mean(axis=1)
         gg = GraspGroup(rows)
         keep = gg.nms_indices(max_keep=cfg.top_k if max_grasps == -1 else max_grasps)
-        self.last_timing_ms["nms"] = 1e3 * (time.perf_counter() - t2)
-        return gg[keep], feats[keep]
+        gg, feats = gg[keep], feats[keep]
+        t3 = time.perf_counter()
+        self.last_timing_ms["nms"] = 1e3 * (t3 - t2)
+        ok, gg = self.postprocess.keep_mask(gg, points, tree, collision_detection)
+        self.last_timing_ms["collision_centering"] = 1e3 * (time.perf_counter() - t3)
+        return gg[ok], feats[ok]

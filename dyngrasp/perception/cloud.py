@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from dyngrasp.exceptions import PerceptionInputError
 
@@ -116,3 +117,12 @@ def outside_boxes(points: np.ndarray, box_T_points: np.ndarray, boxes) -> np.nda
     for b in boxes:
         keep &= ~np.all((p >= np.asarray(b.min_xyz)) & (p <= np.asarray(b.max_xyz)), axis=1)
     return keep
+
+
+def sparse_outliers(points: np.ndarray, radius_m: float, min_neighbours: int) -> np.ndarray:
+    """(N,) True for points with fewer than min_neighbours others within radius_m: the streaks
+    of flying pixels at depth edges, which a single view cannot tell from thin surfaces."""
+    if radius_m <= 0 or len(points) == 0:
+        return np.zeros(len(points), dtype=bool)
+    counts = cKDTree(points).query_ball_point(points, radius_m, return_length=True)
+    return counts - 1 < min_neighbours

@@ -19,7 +19,7 @@ from dyngrasp.config import PerceptionConfig
 from dyngrasp.exceptions import PerceptionInputError
 from dyngrasp.grasp import GraspGroup
 from dyngrasp.perception.analytic import AnalyticDetector
-from dyngrasp.perception.cloud import PointCloud, crop, lims_mask, voxel_downsample
+from dyngrasp.perception.cloud import PointCloud, crop, lims_mask, sparse_outliers, voxel_downsample
 
 
 class GraspDetector:
@@ -65,6 +65,11 @@ class GraspDetector:
             cloud = vox
         else:
             cloud = voxel_downsample(cloud, self.cfg.voxel_m)
+        a = self.cfg.analytic
+        keep = ~sparse_outliers(cloud.points, a.outlier_radius_m, a.outlier_min_neighbours)
+        cloud = cloud.select(keep)
+        cloud.dropped["outliers"] = int((~keep).sum())
+        region = None if region is None else region[keep]
         gg, _ = self.detector.get_grasp(cloud.points, cloud.colors, approach, approach_thresh,
                                         region, collision_detection, None if dense else -1)
         return gg, cloud

@@ -55,5 +55,6 @@ def test_bench_perception_prints_its_keys():
     for key in ("total_ms_median", "total_ms_p95", "stages_ms", "grasps_per_frame",
                 "points_per_frame", "detector"):
         assert key in out
-    assert set(out["stages_ms"]) == {"cloud", "normals_clusters", "candidates", "nms"}
+    assert set(out["stages_ms"]) == {"cloud", "normals_clusters", "candidates", "nms",
+                                     "collision_centering"}
     assert out["points_per_frame"] > 0

@@ -1,0 +1,235 @@
+"""A bin of objects and a floating copy of the arm's gripper and wrist camera, in MuJoCo.
+
+The gripper (pads, housing, camera mount, finger actuators) is read out of the arm's MJCF, so
+the hand that picks here is the hand that catches fish. It floats on a weld to a mocap body:
+grasp evaluation judges grasps, not arm reach. World frame: z up, bin floor at z = 0.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+import trimesh
+from scipy.spatial.transform import Rotation, Slerp
+
+from dyngrasp.config import CellConfig
+from dyngrasp.eval.objects import EvalObject, collision_parts
+from dyngrasp.geometry import make_T
+from robots import mjcf_path
+from sim_fish.camera import WristCamera
+from sim_fish.scene import container_geoms
+
+BIN_SIZE_XY = (0.30, 0.24)
+BIN_WALL_HEIGHT = 0.08
+FAR_AWAY = np.array([5.0, 0.0, -2.0])   # where picked objects go
+# The TCP sits 0.14 m along the hand's z axis (rizon4.xml, site `tcp`).
+HAND_T_TCP = make_T(t=(0.0, 0.0, 0.14))
+
+
+def _gripper_parts() -> tuple[str, str, str]:
+    """The arm file's <default>, gripper <body> and finger <position> actuators, as XML."""
+    root = ET.parse(mjcf_path()).getroot()
+    default = root.find("default")
+    body = root.find(".//body[@name='gripper']")
+    body.set("pos", "0 0 0")
+    acts = [a for a in root.find("actuator") if a.tag == "position"]
+    return (ET.tostring(default, encoding="unicode"), ET.tostring(body, encoding="unicode"),
+            "".join(ET.tostring(a, encoding="unicode") for a in acts))
+
+
+def _mesh_xml(name: str, mesh: trimesh.Trimesh) -> str:
+    v = " ".join(f"{x:.6f}" for x in np.asarray(mesh.vertices).ravel())
+    f = " ".join(str(i) for i in np.asarray(mesh.faces).ravel())
+    return f'<mesh name="{name}" vertex="{v}" face="{f}"/>'
+
+
+def bin_geoms() -> list[str]:
+    sx, sy = BIN_SIZE_XY
+    return container_geoms("bin", 0.0, 0.0, sx, sy, 0.0, BIN_WALL_HEIGHT, rgba="0.35 0.55 0.35 1")
+
+
+def environment_points(spacing_m: float = 0.005) -> np.ndarray:
+    """Points on the bin's floor and walls (world), for collision labels and the judge."""
+    sx, sy, h, w = *BIN_SIZE_XY, BIN_WALL_HEIGHT, 0.01
+    boxes = [((0, 0, -w), (sx / 2 + w, sy / 2 + w, w)),
+             ((-sx / 2 - w, 0, h / 2), (w, sy / 2 + 2 * w, h / 2)),
+             ((sx / 2 + w, 0, h / 2), (w, sy / 2 + 2 * w, h / 2)),
+             ((0, -sy / 2 - w, h / 2), (sx / 2, w, h / 2)),
+             ((0, sy / 2 + w, h / 2), (sx / 2, w, h / 2))]
+    out = []
+    for c, half in boxes:
+        box = trimesh.creation.box(2 * np.asarray(half), make_T(t=c))
+        pts, _ = trimesh.sample.sample_surface_even(box, int(box.area / spacing_m ** 2 * 1.5),
+                                                    radius=spacing_m, seed=0)
+        out.append(pts)
+    return np.concatenate(out)
+
+
+def build_bin_xml(cfg: CellConfig, objects: list[EvalObject], drops: list[np.ndarray]) -> str:
+    """MJCF of the bin, the objects dropped from `drops` (4x4 world poses) and the hand."""
+    default, gripper, actuators = _gripper_parts()
+    assets, bodies = [], []
+    for i, (obj, pose) in enumerate(zip(objects, drops)):
+        geoms = []
+        for j, part in enumerate(collision_parts(obj.mesh)):
+            assets.append(_mesh_xml(f"obj{i}_p{j}", part))
+            rgba = "0.8 0.4 0.2 1" if i % 3 == 0 else ("0.3 0.5 0.8 1" if i % 3 == 1 else "0.8 0.75 0.3 1")
+            geoms.append(f'<geom name="obj{i}_p{j}" type="mesh" mesh="obj{i}_p{j}" density="400" '
+                         f'rgba="{rgba}" condim="4" friction="1 0.02 0.001"/>')
+        q = Rotation.from_matrix(pose[:3, :3]).as_quat(scalar_first=True)
+        p = pose[:3, 3]
+        bodies.append(f'<body name="obj{i}" pos="{p[0]:.4f} {p[1]:.4f} {p[2]:.4f}" '
+                      f'quat="{q[0]:.6f} {q[1]:.6f} {q[2]:.6f} {q[3]:.6f}"><freejoint name="obj{i}"/>'
+                      + "".join(geoms) + "</body>")
+    cam = cfg.robot.camera
+    return f"""
+<mujoco model="dyngrasp_bin">
+  <compiler angle="radian" autolimits="true"/>
+  <option timestep="0.002" integrator="implicitfast" cone="elliptic" impratio="10"/>
+  <visual><quality shadowsize="0" offsamples="0"/>
+    <global offwidth="{max(cam.width_px, 640)}" offheight="{max(cam.height_px, 480)}"/></visual>
+  {default}
+  <asset>{"".join(assets)}</asset>
+  <worldbody>
+    <light pos="0 0 1.5" dir="0 0 -1" directional="true" diffuse="0.7 0.7 0.7"/>
+    <geom name="table" type="plane" pos="0 0 -0.02" size="1 1 0.1" rgba="0.5 0.5 0.5 1"/>
+    {"".join(bin_geoms())}
+    <body name="hand_target" mocap="true" pos="0 0 0.6"/>
+    <body name="hand" pos="0 0 0.6" gravcomp="1"><freejoint name="hand"/>{gripper}</body>
+    {"".join(bodies)}
+  </worldbody>
+  <equality><weld body1="hand" body2="hand_target" solref="0.01 1"/></equality>
+  <actuator>{actuators}</actuator>
+</mujoco>
+"""
+
+
+@dataclass
+class BinObjectState:
+    name: str
+    world_T_obj: np.ndarray
+    in_bin: bool
+
+
+class BinWorld:
+    """Physics of one bin scene with the floating hand; time advances only in `step`."""
+
+    def __init__(self, cfg: CellConfig, objects: list[EvalObject], rng: np.random.Generator):
+        self.cfg, self.objects, self.rng = cfg, objects, rng
+        drops = []
+        sx, sy = BIN_SIZE_XY
+        for i in range(len(objects)):
+            R = Rotation.random(random_state=int(rng.integers(2**31))).as_matrix()
+            xy = rng.uniform([-sx / 2 + 0.05, -sy / 2 + 0.05], [sx / 2 - 0.05, sy / 2 - 0.05])
+            drops.append(make_T(R, (xy[0], xy[1], 0.06 + 0.06 * i)))
+        self.model = mujoco.MjModel.from_xml_string(build_bin_xml(cfg, objects, drops))
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self._hand_mocap = m.body_mocapid[m.body("hand_target").id]
+        self._fingers = [m.actuator("finger_left").id, m.actuator("finger_right").id]
+        fr = float(cfg.robot.gripper.force_n)
+        for a in self._fingers:
+            m.actuator_forcerange[a] = (-fr, fr)
+        self._obj_bodies = [m.body(f"obj{i}").id for i in range(len(objects))]
+        self._obj_qadr = [m.jnt_qposadr[m.joint(f"obj{i}").id] for i in range(len(objects))]
+        self._obj_dadr = [m.jnt_dofadr[m.joint(f"obj{i}").id] for i in range(len(objects))]
+        self._pads = {m.geom("pad_left").id, m.geom("pad_right").id}
+        self.removed = [False] * len(objects)
+        self.set_fingers(cfg.robot.gripper.max_width_m)
+        self.camera = WristCamera(m, self.data, cfg.robot.camera, cfg.robot.camera_noise,
+                                  water_z=-10.0, rng=rng)
+        mujoco.mj_forward(m, self.data)
+        self.hand_T_cam = np.linalg.inv(self.world_T_hand()) @ self.camera.world_T_cam()
+
+    # --- state -----------------------------------------------------------------------------
+    def world_T_hand(self) -> np.ndarray:
+        b = self.model.body("hand").id
+        return make_T(self.data.xmat[b].reshape(3, 3), self.data.xpos[b])
+
+    def object_pose(self, i: int) -> np.ndarray:
+        b = self._obj_bodies[i]
+        return make_T(self.data.xmat[b].reshape(3, 3), self.data.xpos[b])
+
+    def in_bin(self) -> list[int]:
+        """Objects still in the bin (not picked, not thrown over the wall)."""
+        sx, sy = BIN_SIZE_XY
+        out = []
+        for i in range(len(self.objects)):
+            p = self.object_pose(i)[:3, 3]
+            if not self.removed[i] and abs(p[0]) < sx / 2 and abs(p[1]) < sy / 2 and -0.02 < p[2] < 0.25:
+                out.append(i)
+        return out
+
+    def pad_contacts(self, i: int) -> bool:
+        """Whether both pads touch object i."""
+        geoms = set(np.flatnonzero(self.model.geom_bodyid == self._obj_bodies[i]))
+        touched = set()
+        for c in self.data.contact[: self.data.ncon]:
+            for a, b in ((c.geom1, c.geom2), (c.geom2, c.geom1)):
+                if a in self._pads and b in geoms:
+                    touched.add(a)
+        return touched == self._pads
+
+    # --- actions ---------------------------------------------------------------------------
+    def set_fingers(self, width_m: float) -> None:
+        self.data.ctrl[self._fingers] = np.clip(width_m / 2, 0.0, 0.0425)
+
+    def set_hand_target(self, world_T_tcp: np.ndarray) -> None:
+        T = world_T_tcp @ np.linalg.inv(HAND_T_TCP)
+        self.data.mocap_pos[self._hand_mocap] = T[:3, 3]
+        self.data.mocap_quat[self._hand_mocap] = Rotation.from_matrix(T[:3, :3]).as_quat(scalar_first=True)
+
+    def teleport_hand(self, world_T_tcp: np.ndarray) -> None:
+        """Put hand and target at a pose at once (between attempts, nothing in hand)."""
+        self.set_hand_target(world_T_tcp)
+        T = world_T_tcp @ np.linalg.inv(HAND_T_TCP)
+        adr = self.model.jnt_qposadr[self.model.joint("hand").id]
+        self.data.qpos[adr:adr + 3] = T[:3, 3]
+        self.data.qpos[adr + 3:adr + 7] = Rotation.from_matrix(T[:3, :3]).as_quat(scalar_first=True)
+        dadr = self.model.jnt_dofadr[self.model.joint("hand").id]
+        self.data.qvel[dadr:dadr + 6] = 0.0
+        mujoco.mj_forward(self.model, self.data)
+
+    def step(self, seconds: float) -> None:
+        for _ in range(max(1, int(round(seconds / self.model.opt.timestep)))):
+            mujoco.mj_step(self.model, self.data)
+
+    def move_tcp(self, start: np.ndarray, goal: np.ndarray, seconds: float) -> None:
+        """Drive the hand target along a straight line (slerped rotation) from start to goal."""
+        n = max(2, int(seconds / 0.01))
+        slerp = Slerp([0, 1], Rotation.from_matrix([start[:3, :3], goal[:3, :3]]))
+        for s in np.linspace(0, 1, n):
+            T = make_T(slerp([s]).as_matrix()[0], (1 - s) * start[:3, 3] + s * goal[:3, 3])
+            self.set_hand_target(T)
+            self.step(0.01)
+
+    def place(self, i: int, world_T_obj: np.ndarray) -> None:
+        """Put object i at a pose, at rest."""
+        a, v = self._obj_qadr[i], self._obj_dadr[i]
+        self.data.qpos[a:a + 3] = world_T_obj[:3, 3]
+        self.data.qpos[a + 3:a + 7] = Rotation.from_matrix(world_T_obj[:3, :3]).as_quat(scalar_first=True)
+        self.data.qvel[v:v + 6] = 0.0
+        mujoco.mj_forward(self.model, self.data)
+
+    def finger_opening(self) -> float:
+        """The commanded opening between the pads (m)."""
+        return 2.0 * float(self.data.ctrl[self._fingers[0]])
+
+    def remove(self, i: int) -> None:
+        """Take a picked object out of the scene: far away, weightless, touching nothing."""
+        self.removed[i] = True
+        m, d = self.model, self.data
+        geoms = np.flatnonzero(m.geom_bodyid == self._obj_bodies[i])
+        m.geom_contype[geoms] = 0
+        m.geom_conaffinity[geoms] = 0
+        m.body_gravcomp[self._obj_bodies[i]] = 1.0
+        a = self._obj_qadr[i]
+        d.qpos[a:a + 3] = FAR_AWAY + (0.3 * i, 0, 0)
+        d.qvel[self._obj_dadr[i]:self._obj_dadr[i] + 6] = 0.0
+        mujoco.mj_forward(m, d)
+
+    def close(self) -> None:
+        self.camera.close()

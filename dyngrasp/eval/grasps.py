@@ -1,0 +1,235 @@
+"""`dyngrasp eval grasps`: bin picking with a floating gripper, judged by physics.
+
+Each scene drops objects into a bin; the wrist camera (with the noise model) looks in from
+above; the detector's top grasp is executed with the arm's gripper, lifted and judged; a
+picked object leaves the scene, and the bin is cleared until empty (or the attempts run out).
+The detector sees only the RGB-D frame, its intrinsics and the camera pose. The true meshes
+are used only to judge: physics for success, the analytic labels for precision@k.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from dyngrasp.config import CellConfig
+from dyngrasp.eval.bin_world import BIN_SIZE_XY, BinWorld, environment_points
+from dyngrasp.eval.objects import EvalObject, load_objects, procedural_objects
+from dyngrasp.exceptions import DyngraspError
+from dyngrasp.geometry import make_T
+from dyngrasp.grasp import GraspGroup
+from dyngrasp.labels.scene_labels import GraspJudge, SceneObject, precision_at_k
+from dyngrasp.perception.cloud import cloud_from_rgbd, lims_mask
+from dyngrasp.perception.detector import GraspDetector
+from robots.gripper import base_T_tcp_from_grasp
+
+DETECTORS = ("analytic",)
+# TCP pointing straight down, closing along world y.
+DOWN_R = np.array([[-1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, -1.0]])
+LIFT_M = 0.15
+PREGRASP_M = 0.10
+SEED_MARGIN_M = 0.015
+OPEN_MARGIN_M = 0.01
+
+
+@dataclass(frozen=True)
+class GraspAttempt:
+    scene: int
+    attempt: int
+    success: bool
+    object: str | None       # what was lifted (None: nothing)
+    score: float
+    true_mu: float           # the judge's force-closure mu of the executed grasp (inf: fails)
+    grasps: int              # grasps the detector returned on that frame
+
+
+class BinPerception:
+    """Frame -> cloud -> bin crop (world) -> detector; grasps returned in the world frame."""
+
+    def __init__(self, cfg: CellConfig, detector: str, seed: int):
+        self.cfg = cfg
+        self.detector = GraspDetector(cfg.perception, detector=detector, seed=seed)
+        sx, sy = BIN_SIZE_XY
+        # The bin and what is in it, below the hand's own fingers at the observing pose.
+        self.lims_world = (-sx / 2 - 0.02, sx / 2 + 0.02, -sy / 2 - 0.02, sy / 2 + 0.02, -0.015, 0.20)
+        # Seeds off the floor and walls (the cell's calibrated bin, like the tank crop): their
+        # corners and top edges look antipodal to a single view but are fixed.
+        self.bin_points = environment_points(0.008)
+        m = SEED_MARGIN_M
+        self.seed_lims_world = (-sx / 2 + m, sx / 2 - m, -sy / 2 + m, sy / 2 - m, 0.008, 0.20)
+
+    def detect(self, frame) -> GraspGroup:
+        cam = self.cfg.robot.camera
+        cloud = cloud_from_rgbd(frame.rgb, frame.depth, frame.K, cam.min_range_m, cam.max_range_m)
+        keep = lims_mask(cloud.points, self.lims_world, frame.base_T_cam)
+        points, colors = cloud.points[keep], cloud.colors[keep]
+        if len(points) == 0:
+            return GraspGroup()
+        # Seeds inside the bin only: the walls' top edges are antipodal too, but fixed.
+        region = lims_mask(points, self.seed_lims_world, frame.base_T_cam)
+        # The cell knows its bin (calibrated, like the tank): its walls join the collision
+        # check where the camera does not see them, at grazing angles and behind objects.
+        cam_T_world = np.linalg.inv(frame.base_T_cam)
+        walls = self.bin_points @ cam_T_world[:3, :3].T + cam_T_world[:3, 3]
+        points = np.concatenate([points, walls.astype(points.dtype)])
+        colors = np.concatenate([colors, np.full((len(walls), 3), 0.5, colors.dtype)])
+        region = np.concatenate([region, np.zeros(len(walls), bool)])
+        down_cam = frame.base_T_cam[:3, :3].T @ np.array([0.0, 0.0, -1.0])
+        gg, _ = self.detector.get_grasp(points, colors, region_mask=region, approach=down_cam,
+                                        approach_thresh=np.radians(self.cfg.perception.approach_thresh_deg))
+        return gg.transform(frame.base_T_cam)
+
+
+def observe_pose(world: BinWorld, range_m: float = 0.35) -> np.ndarray:
+    """TCP pose pointing down whose camera axis meets the bin centre range_m away."""
+    tcp_T_cam = np.linalg.inv(make_T(t=(0, 0, 0.14))) @ world.hand_T_cam
+    target = np.array([0.0, 0.0, 0.02])
+    p = target - DOWN_R @ (tcp_T_cam[:3, 3] + range_m * tcp_T_cam[:3, 2])
+    return make_T(DOWN_R, p)
+
+
+class BinScene:
+    """One seeded bin scene, cleared attempt by attempt."""
+
+    def __init__(self, cfg: CellConfig, objects: list[EvalObject], index: int, seed: int,
+                 detector: str):
+        self.cfg, self.objects, self.index = cfg, objects, index
+        self.rng = np.random.default_rng([seed, index])
+        self.world = BinWorld(cfg, objects, self.rng)
+        self.perception = BinPerception(cfg, detector, seed + index)
+        self.environment = environment_points()
+        self.precisions: list[dict[str, float]] = []
+
+    def settle(self, seconds: float = 1.5) -> None:
+        self.world.teleport_hand(observe_pose(self.world))
+        self.world.step(seconds)
+
+    def judge_frame(self, gg: GraspGroup) -> np.ndarray:
+        """The judge's mu for the top 50 grasps, on the true meshes of what is in the bin."""
+        inside = self.world.in_bin()
+        objs = [SceneObject.place(self.objects[i].mesh, self.world.object_pose(i), 0.003)
+                for i in inside]
+        mu, _ = GraspJudge(objs, self.environment, self.cfg.perception.gripper).judge(gg[:50])
+        return mu
+
+    def attempt(self, n: int) -> GraspAttempt | None:
+        """Look, grasp, lift, judge. None when the detector finds nothing."""
+        w = self.world
+        observe = observe_pose(w)
+        w.teleport_hand(observe)
+        w.set_fingers(self.cfg.robot.gripper.max_width_m)
+        w.step(0.2)
+        frame = w.camera.capture(int(w.data.time * 1e9))
+        gg = self.perception.detect(frame)
+        if len(gg) == 0:
+            return None
+        mu = self.judge_frame(gg)
+        self.precisions.append(precision_at_k(mu))
+        before = {i: w.object_pose(i)[2, 3] for i in w.in_bin()}
+        goal = base_T_tcp_from_grasp(gg.poses()[0], float(gg.depths[0]))
+        # A parallel grasp is the same turned half a turn about its approach; take the turn
+        # that keeps the wrist camera (on the hand's -x side) over the bin, off its walls.
+        if -goal[:2, 0] @ -goal[:2, 3] < 0:
+            goal = goal @ np.diag([-1.0, -1.0, 1.0, 1.0])
+        pre = goal.copy()
+        pre[:3, 3] -= PREGRASP_M * goal[:3, 2]
+        # Open to the grasp's width (plus a little), not fully: the collision check placed the
+        # pads there, and a fully open pad lands on whatever lies beside a narrow grasp.
+        w.set_fingers(min(float(gg.widths[0]) + OPEN_MARGIN_M, self.cfg.robot.gripper.max_width_m))
+        w.move_tcp(observe, pre, 0.6)
+        w.move_tcp(pre, goal, 0.6)
+        close_s = self.cfg.robot.gripper.closing_time_s
+        opened = w.finger_opening()
+        for s in np.linspace(1, 0, max(2, int(close_s / 0.01))):
+            w.set_fingers(s * opened)
+            w.step(0.01)
+        w.step(0.3)
+        lifted = goal.copy()
+        lifted[2, 3] += LIFT_M
+        w.move_tcp(goal, lifted, 0.8)
+        w.step(0.4)
+        picked = [i for i, z0 in before.items()
+                  if w.object_pose(i)[2, 3] - z0 > 0.6 * LIFT_M and w.pad_contacts(i)]
+        success = len(picked) == 1
+        if success:
+            w.remove(picked[0])
+        w.set_fingers(self.cfg.robot.gripper.max_width_m)
+        w.step(0.3)
+        w.teleport_hand(observe)
+        w.step(0.5)   # what fell settles before the next look
+        return GraspAttempt(self.index, n, success, self.objects[picked[0]].name if success else None,
+                            float(gg.scores[0]), float(mu[0]), len(gg))
+
+    def clear(self, max_attempts: int, max_failures_in_row: int = 3) -> list[GraspAttempt]:
+        self.settle()
+        attempts: list[GraspAttempt] = []
+        fails = 0
+        while self.world.in_bin() and len(attempts) < max_attempts and fails < max_failures_in_row:
+            a = self.attempt(len(attempts))
+            if a is None:
+                break
+            attempts.append(a)
+            fails = 0 if a.success else fails + 1
+        return attempts
+
+
+def make_objects(spec: str, count: int, seed: int, scale: float) -> list[EvalObject]:
+    """The scene's objects: `procedural` held-out shapes or `count` drawn from a mesh folder."""
+    if spec == "procedural":
+        return procedural_objects(count, seed)
+    pool = load_objects(Path(spec), scale)
+    rng = np.random.default_rng([seed, 11])
+    return [pool[i] for i in rng.choice(len(pool), size=count, replace=len(pool) < count)]
+
+
+def run_grasps(cfg: CellConfig, objects: str = "procedural", scenes: int = 5, seed: int = 0,
+               detector: str = "analytic", per_scene: int = 6, scale: float = 1.0,
+               clear: bool = True, show_progress: bool = True) -> dict:
+    """Evaluate `detector` on `scenes` seeded bins; the result holds the issue's JSON keys."""
+    if detector not in DETECTORS:
+        raise DyngraspError(f"--detector {detector!r}: one of {DETECTORS} "
+                            "(the learned module arrives with 'Grasp perception II')")
+    if scenes < 1 or per_scene < 1:
+        raise DyngraspError("--scenes and --objects-per-scene must be at least 1")
+    t0 = time.perf_counter()
+    attempts: list[GraspAttempt] = []
+    cleared, picked, total, firsts, grasps_seen = 0, 0, 0, [], []
+    precisions: list[dict[str, float]] = []
+    # On stderr and only on a terminal, so logs and --json stay clean.
+    bar = tqdm(range(scenes), desc="eval grasps", unit="scene", file=sys.stderr,
+               disable=None if show_progress else True)
+    for s in bar:
+        objs = make_objects(objects, per_scene, seed * 1000 + s, scale)
+        scene = BinScene(cfg, objs, s, seed, detector)
+        try:
+            got = scene.clear(2 * per_scene if clear else 1)
+        finally:
+            scene.world.close()
+        attempts += got
+        total += per_scene
+        picked += sum(a.success for a in got)
+        cleared += int(sum(a.success for a in got) == per_scene)
+        firsts.append(bool(got and got[0].success))
+        grasps_seen += [a.grasps for a in got]
+        precisions += scene.precisions
+        bar.set_postfix(picked=f"{picked}/{total}", cleared=cleared)
+    n = len(attempts)
+    ks = precisions[0].keys() if precisions else ("1", "10", "50")
+    return {
+        "detector": detector, "object_source": objects, "scenes": scenes, "objects": total,
+        "seed": seed, "attempts": n,
+        "top1_success_rate": float(np.mean(firsts)),
+        "attempt_success_rate": float(sum(a.success for a in attempts) / n) if n else 0.0,
+        "object_success_rate": picked / total,
+        "completion_rate": cleared / scenes,
+        "grasps_per_scene": float(np.mean(grasps_seen)) if grasps_seen else 0.0,
+        "precision_at_k": {k: float(np.mean([p[k] for p in precisions])) if precisions else 0.0
+                           for k in ks},
+        "wall_s": time.perf_counter() - t0,
+        "attempt_log": [asdict(a) for a in attempts],
+    }

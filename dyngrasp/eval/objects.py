@@ -1,0 +1,106 @@
+"""Objects for grasp evaluation: procedural held-out shapes or meshes from a folder, and their
+convex parts for MuJoCo (which collides every mesh geom as its convex hull)."""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+from dyngrasp.exceptions import DyngraspError
+from dyngrasp.labels.object_labels import cache_dir
+
+MESH_SUFFIXES = (".obj", ".stl")
+# Held-out shapes come from their own seed stream, never drawn by training-data generation.
+HELD_OUT_STREAM = 7_000_003
+PROCEDURAL_KINDS = ("box", "cylinder", "capsule", "ellipsoid", "hull", "fish")
+
+
+@dataclass(frozen=True)
+class EvalObject:
+    """A mesh in its own frame (origin at its centre of mass) and a name for reports."""
+
+    name: str
+    mesh: trimesh.Trimesh
+
+
+def _random_hull(rng: np.random.Generator) -> trimesh.Trimesh:
+    half = rng.uniform([0.015, 0.015, 0.015], [0.045, 0.03, 0.03])
+    pts = rng.uniform(-1, 1, size=(24, 3)) * half
+    return trimesh.convex.convex_hull(pts)
+
+
+def procedural_object(kind: str, rng: np.random.Generator) -> trimesh.Trimesh:
+    """One shape of `kind` with a side the 8.5 cm gripper can close across (2-6 cm)."""
+    u = rng.uniform
+    if kind == "box":
+        mesh = trimesh.creation.box((u(0.02, 0.06), u(0.02, 0.06), u(0.02, 0.08)))
+    elif kind == "cylinder":
+        mesh = trimesh.creation.cylinder(u(0.012, 0.03), u(0.03, 0.09), sections=24)
+    elif kind == "capsule":
+        mesh = trimesh.creation.capsule(u(0.02, 0.07), u(0.01, 0.025), count=[12, 12])
+    elif kind == "ellipsoid":
+        mesh = trimesh.creation.icosphere(2, 1.0)
+        mesh.apply_scale((u(0.015, 0.04), u(0.015, 0.03), u(0.015, 0.03)))
+    elif kind == "hull":
+        mesh = _random_hull(rng)
+    elif kind == "fish":
+        mesh = trimesh.creation.icosphere(2, 1.0)
+        mesh.apply_scale((u(0.04, 0.06), u(0.011, 0.016), u(0.018, 0.025)))
+    else:
+        raise DyngraspError(f"unknown procedural kind {kind!r}; one of {PROCEDURAL_KINDS}")
+    mesh.apply_translation(-mesh.center_mass)
+    return mesh
+
+
+def procedural_objects(count: int, seed: int) -> list[EvalObject]:
+    """`count` held-out shapes, kinds in turn, sizes drawn from the seed."""
+    rng = np.random.default_rng([HELD_OUT_STREAM, seed])
+    out = []
+    for i in range(count):
+        kind = PROCEDURAL_KINDS[int(rng.integers(len(PROCEDURAL_KINDS)))]
+        out.append(EvalObject(f"{kind}{i}", procedural_object(kind, rng)))
+    return out
+
+
+def load_objects(folder: Path, scale: float = 1.0) -> list[EvalObject]:
+    """Every .obj/.stl below `folder` (recursively), at its own scale times `scale`."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise DyngraspError(f"--objects {folder}: not a folder (or say 'procedural')")
+    out = []
+    for path in sorted(p for p in folder.rglob("*") if p.suffix.lower() in MESH_SUFFIXES):
+        mesh = trimesh.load(path, force="mesh")
+        if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
+            raise DyngraspError(f"{path}: no triangles in this mesh")
+        mesh.apply_scale(scale)
+        mesh.apply_translation(-(mesh.center_mass if mesh.is_watertight else mesh.centroid))
+        out.append(EvalObject(path.stem, mesh))
+    if not out:
+        raise DyngraspError(f"--objects {folder}: no .obj or .stl meshes found below it")
+    return out
+
+
+def collision_parts(mesh: trimesh.Trimesh, max_parts: int = 16) -> list[trimesh.Trimesh]:
+    """Convex pieces whose union is the mesh: itself when convex, else CoACD's decomposition
+    (cached on disk by mesh hash; it takes seconds to minutes)."""
+    if mesh.is_convex:
+        return [mesh]
+    h = hashlib.sha1(np.round(mesh.vertices, 6).tobytes() + mesh.faces.astype(np.int64).tobytes())
+    path = cache_dir().parent / "coacd" / f"{h.hexdigest()[:20]}_{max_parts}.npz"
+    if path.exists():
+        with np.load(path) as z:
+            return [trimesh.Trimesh(z[f"v{i}"], z[f"f{i}"]) for i in range(int(z["n"]))]
+    import coacd  # noqa: PLC0415 - only non-convex meshes need it
+
+    coacd.set_log_level("error")
+    parts = coacd.run_coacd(coacd.Mesh(mesh.vertices, mesh.faces), max_convex_hull=max_parts)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    arrays = {"n": len(parts)}
+    for i, (v, f) in enumerate(parts):
+        arrays[f"v{i}"], arrays[f"f{i}"] = np.asarray(v), np.asarray(f)
+    np.savez_compressed(path, **arrays)
+    return [trimesh.Trimesh(v, f) for v, f in parts]

@@ -1,0 +1,96 @@
+"""Grasp evaluation: objects, the bin world's physics judge, and the harness end to end."""
+
+import numpy as np
+import pytest
+import trimesh
+
+from dyngrasp.config import CellConfig
+from dyngrasp.eval.bin_world import BinWorld
+from dyngrasp.eval.grasps import DOWN_R, run_grasps
+from dyngrasp.eval.objects import EvalObject, collision_parts, load_objects, procedural_objects
+from dyngrasp.exceptions import DyngraspError
+from dyngrasp.geometry import make_T
+
+
+def test_procedural_objects_are_seeded_and_graspable():
+    a, b = procedural_objects(6, 3), procedural_objects(6, 3)
+    assert [o.name for o in a] == [o.name for o in b]
+    assert all(np.allclose(x.mesh.vertices, y.mesh.vertices) for x, y in zip(a, b))
+    for o in a:
+        assert o.mesh.is_watertight and np.sort(o.mesh.extents)[0] <= 0.07
+        assert np.allclose(o.mesh.center_mass, 0, atol=1e-6)
+
+
+def test_mesh_folder_is_searched_recursively_and_scaled(tmp_path):
+    (tmp_path / "sub").mkdir()
+    trimesh.creation.box((30, 40, 50)).export(tmp_path / "sub" / "box.stl")
+    objs = load_objects(tmp_path, scale=0.001)
+    assert [o.name for o in objs] == ["box"]
+    assert np.allclose(sorted(objs[0].mesh.extents), [0.03, 0.04, 0.05])
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(DyngraspError, match="no .obj or .stl"):
+        load_objects(tmp_path / "empty")
+    with pytest.raises(DyngraspError, match="not a folder"):
+        load_objects(tmp_path / "missing")
+
+
+def test_a_non_convex_mesh_is_split_into_convex_parts(tmp_path, monkeypatch):
+    monkeypatch.setenv("DYNGRASP_CACHE", str(tmp_path))
+    ring = trimesh.creation.annulus(r_min=0.02, r_max=0.035, height=0.02)
+    assert not ring.is_convex
+    parts = collision_parts(ring)
+    assert len(parts) >= 2 and all(p.is_convex for p in parts)
+    assert collision_parts(trimesh.creation.box((0.02, 0.02, 0.02)))[0].is_convex
+
+
+def _world_with_a_box():
+    box = EvalObject("box", trimesh.creation.box((0.03, 0.05, 0.04)))
+    world = BinWorld(CellConfig(), [box], np.random.default_rng(0))
+    world.place(0, make_T(t=(0, 0, 0.03)))
+    world.teleport_hand(make_T(DOWN_R, (0, 0, 0.4)))
+    world.step(1.0)
+    return world
+
+
+def _pick(world, tcp_xyz):
+    above = make_T(DOWN_R, np.add(tcp_xyz, (0, 0, 0.1)))
+    goal = make_T(DOWN_R, tcp_xyz)
+    world.teleport_hand(above)
+    world.set_fingers(0.085)
+    world.move_tcp(above, goal, 0.6)
+    for s in np.linspace(1, 0, 30):
+        world.set_fingers(s * 0.085)
+        world.step(0.01)
+    world.step(0.3)
+    lifted = goal.copy()
+    lifted[2, 3] += 0.15
+    world.move_tcp(goal, lifted, 0.8)
+    world.step(0.3)
+
+
+def test_the_bin_world_lifts_a_box_held_between_the_pads_and_not_one_missed():
+    world = _world_with_a_box()
+    z0 = world.object_pose(0)[2, 3]
+    top = world.object_pose(0)[:3, 3]
+    _pick(world, top + (0, 0, 0.0))
+    assert world.object_pose(0)[2, 3] - z0 > 0.1 and world.pad_contacts(0)
+    world.close()
+    world = _world_with_a_box()
+    _pick(world, world.object_pose(0)[:3, 3] + (0.12, 0, 0))   # beside it: closes on air
+    assert world.object_pose(0)[2, 3] - z0 < 0.02 and not world.pad_contacts(0)
+    world.close()
+
+
+def test_eval_grasps_end_to_end_clears_part_of_a_small_bin():
+    out = run_grasps(CellConfig(), "procedural", scenes=1, seed=0, per_scene=3, show_progress=False)
+    for key in ("scenes", "objects", "attempts", "top1_success_rate", "attempt_success_rate",
+                "object_success_rate", "completion_rate", "precision_at_k", "detector"):
+        assert key in out
+    assert out["objects"] == 3 and 1 <= out["attempts"] <= 6
+    assert out["object_success_rate"] >= 1 / 3
+    assert set(out["precision_at_k"]) == {"1", "10", "50"}
+
+
+def test_unknown_detector_is_refused():
+    with pytest.raises(DyngraspError, match="detector"):
+        run_grasps(CellConfig(), detector="learned", scenes=1)
