@@ -238,12 +238,13 @@ class ControllerConfig(_Section):
 # --- perception --------------------------------------------------------------------------------
 
 class GripperGeometryConfig(_Section):
-    """The 3-box gripper of labels, collision checks and drawings (GSNet's baseline numbers);
-    grasp frame: x approach, y closing, z height."""
+    """The 3-box gripper of labels, collision checks and drawings: the pads of the arm's
+    gripper (robots/rizon4/rizon4.xml: 8 mm thick, 4.75 cm long, 2.2 cm tall); grasp frame:
+    x approach, y closing, z height. Contacts further back than the pads reach hold nothing."""
 
-    finger_width_m: float = Field(0.01, gt=0, le=0.05)
-    finger_length_m: float = Field(0.06, gt=0, le=0.2, description="Along the approach, back from the tips.")
-    height_m: float = Field(0.02, gt=0, le=0.1, description="Finger extent along z.")
+    finger_width_m: float = Field(0.008, gt=0, le=0.05)
+    finger_length_m: float = Field(0.0475, gt=0, le=0.2, description="Along the approach, back from the tips.")
+    height_m: float = Field(0.022, gt=0, le=0.1, description="Finger extent along z.")
     max_width_m: float = Field(0.085, gt=0, le=0.2, description="Widest opening.")
     width_margin_m: float = Field(0.005, ge=0, le=0.03, description="Added each side of the contacts.")
 
@@ -259,6 +260,8 @@ class AnalyticDetectorConfig(_Section):
     neighbours: int = Field(1024, ge=8, le=4096, description="Points within reach looked at around a seed (nearest first).")
     max_friction: float = Field(1.0, gt=0, le=2, description="mu above this fails force closure.")
     min_points: int = Field(4, ge=2, description="Observed points needed between the fingers.")
+    contact_band_m: float = Field(0.004, ge=0, le=0.02, description=(
+        "A contact's normal is the mean over points this close to its plane (0: the one point)."))
     top_k: int = Field(100, ge=1, le=1000, description="Grasps kept after NMS (paper: top 100).")
     outlier_radius_m: float = Field(0.012, ge=0, le=0.1, description=(
         "Voxels with too few others this close are dropped (flying pixels); 0 keeps all."))

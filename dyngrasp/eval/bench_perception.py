@@ -11,6 +11,7 @@ from dyngrasp.eval.reporting import progress
 def run(cfg: CellConfig, detector: str = "analytic", frames: int = 60, seed: int = 0) -> dict:
     """Frames from the ready pose over 8 swimming fish (30 Hz), each through the detector."""
     from dyngrasp.perception.analytic_perception import AnalyticPerception
+    from dyngrasp.perception.postprocess import PostProcessor
     from robots.model import RobotModel
     from sim_fish.tank import FishTank
 
@@ -21,7 +22,9 @@ def run(cfg: CellConfig, detector: str = "analytic", frames: int = 60, seed: int
                                     seed=seed)
     steps = max(1, int(round(1.0 / (cfg.robot.camera.rate_hz * tank.dt_s))))
     stages: dict[str, list[float]] = {}
-    totals, grasps, points = [], [], []
+    totals, grasps, points, raw, post100 = [], [], [], [], []
+    post = PostProcessor(cfg.perception.gripper, cfg.perception.analytic.neighbours)
+    rng = np.random.default_rng(seed)
     perception.detect(tank.capture())   # warm-up: first-call allocations are not the cost
     for k in range(frames):
         tank.step(steps)
@@ -29,6 +32,12 @@ def run(cfg: CellConfig, detector: str = "analytic", frames: int = 60, seed: int
         totals.append(result.compute_s * 1e3)
         grasps.append(len(result.grasps))
         points.append(perception.last_stats["points"])
+        raw.append(perception.last_stats["raw_points"])
+        if len(result.grasps):
+            # The paper's post-processing figure is for 100 grasps: time exactly 100 of them.
+            hundred = result.grasps[rng.integers(len(result.grasps), size=100)]
+            post.keep_mask(hundred, perception.last_cloud)
+            post100.append(post.last_timing_ms)
         timing = {"cloud": perception.last_stats["cloud_ms"], **perception.detector.last_timing_ms}
         for name, ms in timing.items():
             stages.setdefault(name, []).append(ms)
@@ -38,4 +47,6 @@ def run(cfg: CellConfig, detector: str = "analytic", frames: int = 60, seed: int
     return {"total_ms_median": float(np.median(totals)), "total_ms_p95": float(np.percentile(totals, 95)),
             "stages_ms": {k: float(np.median(v)) for k, v in stages.items()},
             "grasps_per_frame": float(np.mean(grasps)), "points_per_frame": float(np.mean(points)),
+            "raw_points_per_frame": float(np.mean(raw)),
+            "postprocess_100_ms_median": float(np.median(post100)) if post100 else None,
             "frames": frames, "detector": detector, "seed": seed}

@@ -136,7 +136,8 @@ class BinWorld:
         self._obj_bodies = [m.body(f"obj{i}").id for i in range(len(objects))]
         self._obj_qadr = [m.jnt_qposadr[m.joint(f"obj{i}").id] for i in range(len(objects))]
         self._obj_dadr = [m.jnt_dofadr[m.joint(f"obj{i}").id] for i in range(len(objects))]
-        self._pads = {m.geom("pad_left").id, m.geom("pad_right").id}
+        hand_bodies = {b for b in range(m.nbody) if m.body_rootid[b] == m.body("hand").id}
+        self._hand_geoms = {g for g in range(m.ngeom) if m.geom_bodyid[g] in hand_bodies}
         self.removed = [False] * len(objects)
         self.set_fingers(cfg.robot.gripper.max_width_m)
         self.camera = WristCamera(m, self.data, cfg.robot.camera, cfg.robot.camera_noise,
@@ -163,15 +164,19 @@ class BinWorld:
                 out.append(i)
         return out
 
-    def pad_contacts(self, i: int) -> bool:
-        """Whether both pads touch object i."""
+    def touched_by(self, i: int) -> set[str]:
+        """Names of the hand's geoms touching object i."""
         geoms = set(np.flatnonzero(self.model.geom_bodyid == self._obj_bodies[i]))
         touched = set()
         for c in self.data.contact[: self.data.ncon]:
             for a, b in ((c.geom1, c.geom2), (c.geom2, c.geom1)):
-                if a in self._pads and b in geoms:
-                    touched.add(a)
-        return touched == self._pads
+                if a in self._hand_geoms and b in geoms:
+                    touched.add(self.model.geom(a).name)
+        return touched
+
+    def pad_contacts(self, i: int) -> bool:
+        """Whether both pads touch object i."""
+        return {"pad_left", "pad_right"} <= self.touched_by(i)
 
     # --- actions ---------------------------------------------------------------------------
     def set_fingers(self, width_m: float) -> None:

@@ -46,6 +46,8 @@ class GraspAttempt:
     score: float
     true_mu: float           # the judge's force-closure mu of the executed grasp (inf: fails)
     grasps: int              # grasps the detector returned on that frame
+    raised: list[str]        # objects that rose with the hand, held or not
+    held: int                # of those, how many still touched the hand at the top
 
 
 class BinPerception:
@@ -153,8 +155,10 @@ class BinScene:
         lifted[2, 3] += LIFT_M
         w.move_tcp(goal, lifted, 0.8)
         w.step(0.4)
-        picked = [i for i, z0 in before.items()
-                  if w.object_pose(i)[2, 3] - z0 > 0.6 * LIFT_M and w.pad_contacts(i)]
+        raised = [i for i, z0 in before.items() if w.object_pose(i)[2, 3] - z0 > 0.6 * LIFT_M]
+        # Held: still touching the hand after the hold (wedged between a pad and the housing
+        # counts; it came out). Two objects out at once is a success for neither.
+        picked = [i for i in raised if w.touched_by(i)]
         success = len(picked) == 1
         if success:
             w.remove(picked[0])
@@ -163,7 +167,8 @@ class BinScene:
         w.teleport_hand(observe)
         w.step(0.5)   # what fell settles before the next look
         return GraspAttempt(self.index, n, success, self.objects[picked[0]].name if success else None,
-                            float(gg.scores[0]), float(mu[0]), len(gg))
+                            float(gg.scores[0]), float(mu[0]), len(gg),
+                            [self.objects[i].name for i in raised], len(picked))
 
     def clear(self, max_attempts: int, max_failures_in_row: int = 3) -> list[GraspAttempt]:
         self.settle()

@@ -22,7 +22,7 @@ NO_GRASP = np.float32(np.inf)
 
 @njit(cache=True, fastmath=True)
 def _one_rotation(rel, nrm, n_own, obs, n_obs, Rm, depths, finger_w, finger_l, height,
-                  max_w, margin, min_points, check_collision, mu_out, w_out, c_out, sx, sy, so):
+                  max_w, margin, min_points, check_collision, band, mu_out, w_out, c_out, sx, sy, so):
     """Fills mu_out/w_out/c_out (D,) for one rotation; sx/sy/so are scratch buffers."""
     half_h = 0.5 * height
     reach_y = max_w + finger_w   # centering moves a pad's outer face at most this far
@@ -79,8 +79,27 @@ def _one_rotation(rel, nrm, n_own, obs, n_obs, Rm, depths, finger_w, finger_l, h
                 break
         if hit:
             continue
-        cl = abs(nrm[li, 0] * Rm[0, 1] + nrm[li, 1] * Rm[1, 1] + nrm[li, 2] * Rm[2, 1])
-        cr = abs(nrm[hj, 0] * Rm[0, 1] + nrm[hj, 1] * Rm[1, 1] + nrm[hj, 2] * Rm[2, 1])
+        if band <= 0.0:
+            cl = abs(nrm[li, 0] * Rm[0, 1] + nrm[li, 1] * Rm[1, 1] + nrm[li, 2] * Rm[2, 1])
+            cr = abs(nrm[hj, 0] * Rm[0, 1] + nrm[hj, 1] * Rm[1, 1] + nrm[hj, 2] * Rm[2, 1])
+        else:
+            # Each pad's contact normal: the mean over the points within `band` of its
+            # contact plane (one extreme point of a noisy single view is often an edge).
+            cl, cr, nl, nr = 0.0, 0.0, 0, 0
+            for j in range(n):
+                k = so[j]
+                x, y = sx[j], sy[j]
+                if k >= n_own or x > d or x < x_lo or abs(y) > 0.5 * max_w:
+                    continue
+                cy = abs(nrm[k, 0] * Rm[0, 1] + nrm[k, 1] * Rm[1, 1] + nrm[k, 2] * Rm[2, 1])
+                if y - lo <= band:
+                    cl += cy
+                    nl += 1
+                if hi - y <= band:
+                    cr += cy
+                    nr += 1
+            cl /= max(nl, 1)
+            cr /= max(nr, 1)
         cos = max(min(cl, cr), 1e-6)
         mu_out[di] = math.sqrt(max(1.0 - cos * cos, 0.0)) / cos
         w_out[di] = width
@@ -89,13 +108,14 @@ def _one_rotation(rel, nrm, n_own, obs, n_obs, Rm, depths, finger_w, finger_l, h
 
 @njit(parallel=True, cache=True)
 def label_grasps(rel, nrm, n_own, obs, n_obs, rotations, depths, finger_w, finger_l, height,
-                 max_w, margin, min_points, check_collision=True):
+                 max_w, margin, min_points, check_collision=True, band=0.0):
     """Force-closure mu (inf: no grasp), width and centering shift, each (P, R, D) float32.
 
     rel (P, K, 3): own points relative to each grasp origin, valid up to n_own[p];
     nrm (P, K, 3): their outward normals; obs (P, Ko, 3), n_obs (P,): obstacle points
     (other objects, the environment) relative to the same origins; check_collision=False
-    skips the gripper's collision test (detection defers it to post-processing); rotations (R, 3, 3) with
+    skips the gripper's collision test (detection defers it to post-processing); band > 0
+    averages each contact's normal over the points that close to its contact plane; rotations (R, 3, 3) with
     columns x, y, z of the grasp frame, shared by all points, or (P, R, 3, 3) per point.
     """
     P, R, D = rel.shape[0], rotations.shape[-3], depths.shape[0]
@@ -110,6 +130,6 @@ def label_grasps(rel, nrm, n_own, obs, n_obs, rotations, depths, finger_w, finge
         for r in range(R):
             Rm = rotations[r] if rotations.ndim == 3 else rotations[p, r]
             _one_rotation(rel[p], nrm[p], n_own[p], obs[p], n_obs[p], Rm, depths,
-                          finger_w, finger_l, height, max_w, margin, min_points, check_collision,
+                          finger_w, finger_l, height, max_w, margin, min_points, check_collision, band,
                           mu[p, r], width[p, r], shift[p, r], sx, sy, so)
     return mu, width, shift

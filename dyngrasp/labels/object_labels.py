@@ -104,7 +104,7 @@ def contact_model(mesh: trimesh.Trimesh, spacing_m: float, seed: int) -> tuple[n
 
 
 def neighbourhoods(model: np.ndarray, origins: np.ndarray, k: int, radius: float,
-                   tree: cKDTree | None = None):
+                   tree: cKDTree | None = None, contact_band_m: float = 0.0):
     """Model points near each origin: (P, K) indices padded with 0, and how many are real."""
     tree = tree or cKDTree(model)
     k = min(k, len(model))
@@ -137,10 +137,10 @@ def run_kernel(own: np.ndarray, own_normals: np.ndarray, obstacles: np.ndarray |
                origins: np.ndarray, rotations: np.ndarray, depths: np.ndarray,
                neighbours: int, gripper: GripperGeometryConfig, min_points: int,
                per_origin: bool = False, check_collision: bool = True,
-               tree: cKDTree | None = None):
+               tree: cKDTree | None = None, contact_band_m: float = 0.0):
     """mu, width, shift (P, R, D) of grasps at `origins` with every rotation and depth.
     rotations: (..., 3, 3) shared by all origins, or with per_origin (P, ..., 3, 3) a set each.
-    tree: a KD-tree of `own`, when the caller has one."""
+    tree: a KD-tree of `own`, when the caller has one. contact_band_m: see `label_grasps`."""
     g = gripper
     radius = reach_m(g)
     idx, n_own = neighbourhoods(own, origins, neighbours, radius, tree)
@@ -156,7 +156,8 @@ def run_kernel(own: np.ndarray, own_normals: np.ndarray, obstacles: np.ndarray |
                         np.ascontiguousarray(rotations.reshape(len(origins), -1, 3, 3) if per_origin
                                              else rotations.reshape(-1, 3, 3)),
                         np.asarray(depths, np.float64), g.finger_width_m, g.finger_length_m,
-                        g.height_m, g.max_width_m, g.width_margin_m, min_points, check_collision)
+                        g.height_m, g.max_width_m, g.width_margin_m, min_points, check_collision,
+                        contact_band_m)
 
 
 class ObjectLabeler:

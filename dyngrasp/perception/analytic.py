@@ -121,7 +121,8 @@ class AnalyticDetector:
         # Collisions are checked after NMS on the top grasps only (the paper's post-processing).
         mu, width, shift = run_kernel(points, normals, None, points[seeds], R, depths,
                                       cfg.neighbours, g, cfg.min_points, per_origin=True,
-                                      check_collision=False, tree=tree)
+                                      check_collision=False, tree=tree,
+                                      contact_band_m=cfg.contact_band_m)
         ok = np.isfinite(mu) & (mu <= cfg.max_friction)
         if approach is not None and approach_thresh is not None:
             pref = np.asarray(approach, float) / np.linalg.norm(approach)

@@ -31,16 +31,19 @@ class AnalyticPerception:
         self.tcp_T_cam = np.asarray(tcp_T_cam, dtype=float)
         self.detector = AnalyticDetector(cfg.analytic, cfg.gripper, seed=seed)
         self.last_stats: dict[str, float] = {}
+        self.last_cloud = np.zeros((0, 3))   # the voxelised camera-frame cloud of the last frame
 
     def detect(self, frame: RGBDFrame) -> PerceptionResult:
         t0 = time.perf_counter()
         cloud = cloud_from_rgbd(frame.rgb, frame.depth, frame.K, self.camera.min_range_m,
                                 self.camera.max_range_m)
         cloud = crop(cloud, self.cfg.lims_base, frame.base_T_cam)
+        raw_points = len(cloud)
         cloud = cloud.select(outside_boxes(cloud.points, self.tcp_T_cam, self.cfg.self_filter_tcp))
         cloud = voxel_downsample(cloud, self.cfg.voxel_m)
         a = self.cfg.analytic
         cloud = cloud.select(~sparse_outliers(cloud.points, a.outlier_radius_m, a.outlier_min_neighbours))
+        self.last_cloud = cloud.points
         t1 = time.perf_counter()
         down_cam = frame.base_T_cam[:3, :3].T @ np.array([0.0, 0.0, -1.0])
         grasps, colours = self.detector.get_grasp(
@@ -50,5 +53,5 @@ class AnalyticPerception:
             else np.zeros((0, FEATURE_DIM))
         t2 = time.perf_counter()
         self.last_stats = {"cloud_ms": 1e3 * (t1 - t0), "detection_ms": 1e3 * (t2 - t1),
-                           "points": float(len(cloud))}
+                           "points": float(len(cloud)), "raw_points": float(raw_points)}
         return PerceptionResult(grasps, features, frame.stamp_ns, frame.base_T_cam.copy(), t2 - t0)

@@ -42,7 +42,7 @@ def test_box_across_parallel_faces_holds_at_low_friction():
 def test_sphere_pinched_at_the_top_fails_but_across_the_equator_holds():
     ball = trimesh.creation.icosphere(4, 0.03)
     judge = _judge(ball)
-    mu_eq, _ = judge.judge(_grasp([0, 0, 0.0], [0, 0, -1], [1, 0, 0], depth=0.02))
+    mu_eq, _ = judge.judge(_grasp([0, 0, 0.0], [0, 0, -1], [1, 0, 0], depth=0.01))
     # Fingertips 5 mm into the top cap: the pads touch it where its normal points up.
     mu_top, held = judge.judge(_grasp([0, 0, 0.03], [0, 0, -1], [1, 0, 0], depth=0.005))
     assert mu_eq[0] < 0.2
@@ -52,7 +52,7 @@ def test_sphere_pinched_at_the_top_fails_but_across_the_equator_holds():
 def test_a_wall_beside_the_object_makes_the_grasp_collide():
     box = trimesh.creation.box((0.03, 0.05, 0.05))
     grasp = _grasp([0, 0, 0.025], [0, 0, -1], [1, 0, 0], depth=0.03)
-    wall = np.array([[x, y, z] for x in [0.03] for y in np.linspace(-0.05, 0.05, 21)
+    wall = np.array([[x, y, z] for x in [0.024] for y in np.linspace(-0.05, 0.05, 21)
                      for z in np.linspace(-0.05, 0.05, 21)])   # where the right pad goes
     assert np.isfinite(_judge(box).judge(grasp)[0][0])
     assert np.isinf(_judge(box, wall).judge(grasp)[0][0])

@@ -1,11 +1,14 @@
-"""Force closure, collision and centering on cases with known answers."""
+"""Force closure, collision and centering on cases with known answers (the compiled kernel
+that labels, the analytic detector and post-processing share)."""
+
+from types import SimpleNamespace
 
 import numpy as np
 
 from dyngrasp.config import AnalyticDetectorConfig, GripperGeometryConfig
 from dyngrasp.perception.analytic import AnalyticDetector
 from dyngrasp.perception.cloud import PointCloud, voxel_downsample
-from dyngrasp.perception.grasp_quality import evaluate
+from dyngrasp.labels.object_labels import run_kernel
 from tests.perception.synthetic import fish_cloud
 
 G = GripperGeometryConfig()
@@ -13,9 +16,11 @@ G = GripperGeometryConfig()
 
 def one(points, normals, depth=0.02):
     """Evaluate one top-down candidate (grasp frame = the points' frame)."""
-    p = np.asarray(points, float)[None]
-    n = np.asarray(normals, float)[None]
-    return evaluate(p, n, np.ones(p.shape[:2], bool), np.array([depth]), G, min_points=2)
+    p = np.asarray(points, float)
+    mu, width, shift = run_kernel(p, np.asarray(normals, float), None, np.zeros((1, 3)),
+                                  np.eye(3)[None], np.array([depth]), len(p), G, min_points=2)
+    mu = mu[:, 0, 0].astype(float)
+    return SimpleNamespace(valid=np.isfinite(mu), mu=mu, width=width[:, 0, 0], center_y=shift[:, 0, 0])
 
 
 def box_faces(half_width=0.015, offset=0.0):
@@ -34,7 +39,7 @@ def box_faces(half_width=0.015, offset=0.0):
 def test_box_across_parallel_faces_holds_at_low_friction():
     ev = one(*box_faces())
     assert ev.valid[0] and ev.mu[0] < 0.05
-    assert ev.width[0] == np.float64(0.03 + 2 * G.width_margin_m)
+    assert np.isclose(ev.width[0], 0.03 + 2 * G.width_margin_m)
 
 
 def test_sphere_grasped_off_centre_fails_force_closure():
@@ -57,9 +62,9 @@ def test_a_wall_where_a_finger_goes_is_a_collision():
 
 
 def test_centering_on_symmetric_and_offset_objects():
-    assert abs(one(*box_faces()).center_y[0]) < 1e-12
+    assert abs(one(*box_faces()).center_y[0]) < 1e-7
     ev = one(*box_faces(offset=0.01))
-    assert np.isclose(ev.center_y[0], 0.01)
+    assert np.isclose(ev.center_y[0], 0.01, atol=1e-7)
 
 
 def test_detector_finds_a_grasp_across_a_fish_seen_from_above():
