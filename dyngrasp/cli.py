@@ -41,6 +41,15 @@ def _bench_perception(args: argparse.Namespace) -> int:
     return 0
 
 
+def _bench_labels(args: argparse.Namespace) -> int:
+    from dyngrasp.eval import bench_labels
+    from dyngrasp.eval.reporting import emit
+
+    emit(bench_labels.run(load_config(args.config), args.object, args.seed), args.json,
+         "dyngrasp bench labels")
+    return 0
+
+
 def _bench_service(args: argparse.Namespace) -> int:
     from dyngrasp.eval import bench_service
     from dyngrasp.eval.reporting import emit
@@ -243,6 +252,17 @@ def build_parser() -> argparse.ArgumentParser:
     perc.add_argument("--seed", type=int, default=0)
     perc.add_argument("--json", action="store_true", help="print one JSON object last")
     perc.set_defaults(func=_bench_perception)
+
+    lab = bench_sub.add_parser(
+        "labels", help="seconds to label one object (points x views x angles x depths)",
+        epilog="example:\n  dyngrasp bench labels --object fish --json",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    lab.add_argument("--config", help="cell config YAML (perception.labels sets the recipe)")
+    lab.add_argument("--object", default="fish", help="procedural kind: box, cylinder, capsule, "
+                                                     "ellipsoid, hull, fish")
+    lab.add_argument("--seed", type=int, default=0)
+    lab.add_argument("--json", action="store_true", help="print one JSON object last")
+    lab.set_defaults(func=_bench_labels)
 
     svc = bench_sub.add_parser(
         "service", help="Zenoh transport overhead, command latency, servo deadline misses (with a flood)",

@@ -8,7 +8,8 @@ import pytest
 
 from dyngrasp.cli import build_parser
 
-COMMANDS = [["bench", "motion"], ["bench", "perception"], ["bench", "service"], ["eval", "catch"],
+COMMANDS = [["bench", "motion"], ["bench", "perception"], ["bench", "service"], ["bench", "labels"],
+            ["eval", "catch"], ["eval", "grasps"],
             ["docs", "config"], ["demo"], ["sim"], ["perceive"], ["control"], ["router"], ["echo"], ["status"],
             ["call"]]
 
@@ -28,3 +29,11 @@ def test_sim_viewer_without_a_display_is_a_clear_error():
                            "tcp/127.0.0.1:7"], capture_output=True, text=True, env=env, timeout=60)
     assert done.returncode == 2
     assert "needs a display" in done.stderr and "Traceback" not in done.stderr
+
+
+def test_eval_grasps_with_a_missing_mesh_folder_is_a_clear_error(tmp_path):
+    done = subprocess.run([sys.executable, "-m", "dyngrasp.cli", "eval", "grasps", "--objects",
+                           str(tmp_path / "nowhere"), "--scenes", "1"], capture_output=True,
+                          text=True, timeout=120)
+    assert done.returncode == 2
+    assert "not a folder" in done.stderr and "Traceback" not in done.stderr

@@ -219,6 +219,24 @@ class BinWorld:
         self.data.qvel[v:v + 6] = 0.0
         mujoco.mj_forward(self.model, self.data)
 
+    def hand_clear_of_bin(self, world_T_tcp: np.ndarray, margin_m: float = 0.005) -> bool:
+        """Whether the hand's boxes (housing, camera), placed with the TCP at world_T_tcp,
+        stay inside the bin's walls wherever they are below the walls' top."""
+        m = self.model
+        hand_T = world_T_tcp @ np.linalg.inv(HAND_T_TCP)
+        body = m.body("gripper").id
+        sx, sy = BIN_SIZE_XY
+        signs = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
+        for g in np.flatnonzero((m.geom_bodyid == body) & (m.geom_type == mujoco.mjtGeom.mjGEOM_BOX)):
+            R = Rotation.from_quat(m.geom_quat[g], scalar_first=True).as_matrix()
+            corners = m.geom_pos[g] + (signs * m.geom_size[g]) @ R.T
+            world = corners @ hand_T[:3, :3].T + hand_T[:3, 3]
+            low = world[:, 2] < BIN_WALL_HEIGHT + margin_m
+            outside = (np.abs(world[:, 0]) > sx / 2 - margin_m) | (np.abs(world[:, 1]) > sy / 2 - margin_m)
+            if (low & outside).any() or (world[:, 2] < margin_m).any():
+                return False
+        return True
+
     def finger_opening(self) -> float:
         """The commanded opening between the pads (m)."""
         return 2.0 * float(self.data.ctrl[self._fingers[0]])

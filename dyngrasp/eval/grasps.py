@@ -35,6 +35,7 @@ LIFT_M = 0.15
 PREGRASP_M = 0.10
 SEED_MARGIN_M = 0.015
 OPEN_MARGIN_M = 0.01
+VIEWS = (0, 1)
 
 
 @dataclass(frozen=True)
@@ -87,12 +88,14 @@ class BinPerception:
         return gg.transform(frame.base_T_cam)
 
 
-def observe_pose(world: BinWorld, range_m: float = 0.35) -> np.ndarray:
-    """TCP pose pointing down whose camera axis meets the bin centre range_m away."""
+def observe_pose(world: BinWorld, view: int = 0, range_m: float = 0.35) -> np.ndarray:
+    """TCP pose pointing down whose camera axis meets the bin centre range_m away; view 1
+    looks from the other side (the hand turned half a turn about the vertical)."""
     tcp_T_cam = np.linalg.inv(make_T(t=(0, 0, 0.14))) @ world.hand_T_cam
+    R = DOWN_R if view == 0 else np.diag([-1.0, -1.0, 1.0]) @ DOWN_R
     target = np.array([0.0, 0.0, 0.02])
-    p = target - DOWN_R @ (tcp_T_cam[:3, 3] + range_m * tcp_T_cam[:3, 2])
-    return make_T(DOWN_R, p)
+    p = target - R @ (tcp_T_cam[:3, 3] + range_m * tcp_T_cam[:3, 2])
+    return make_T(R, p)
 
 
 class BinScene:
@@ -106,6 +109,7 @@ class BinScene:
         self.perception = BinPerception(cfg, detector, seed + index)
         self.environment = environment_points()
         self.precisions: list[dict[str, float]] = []
+        self.ending = ""
 
     def settle(self, seconds: float = 1.5) -> None:
         self.world.teleport_hand(observe_pose(self.world))
@@ -119,30 +123,51 @@ class BinScene:
         mu, _ = GraspJudge(objs, self.environment, self.cfg.perception.gripper).judge(gg[:50])
         return mu
 
-    def attempt(self, n: int) -> GraspAttempt | None:
-        """Look, grasp, lift, judge. None when the detector finds nothing."""
+    def executable(self, gg: GraspGroup) -> tuple[int, np.ndarray] | None:
+        """The best grasp the hand can reach without its housing or camera hitting the bin,
+        and its TCP pose; None when there is none. A parallel grasp is the same turned half a
+        turn about its approach: both turns are tried, the camera toward the bin centre first."""
+        for k in range(len(gg)):
+            goal = base_T_tcp_from_grasp(gg.poses()[k], float(gg.depths[k]))
+            flipped = goal @ np.diag([-1.0, -1.0, 1.0, 1.0])
+            # The wrist camera sits on the hand's -x side.
+            turns = (goal, flipped) if -goal[:2, 0] @ -goal[:2, 3] >= 0 else (flipped, goal)
+            for T in turns:
+                pre = T.copy()
+                pre[:3, 3] -= PREGRASP_M * T[:3, 2]
+                if self.world.hand_clear_of_bin(T) and self.world.hand_clear_of_bin(pre):
+                    return k, T
+        return None
+
+    def look(self, view: int) -> tuple[np.ndarray, GraspGroup]:
+        """Observe from `view`: the observing TCP pose and the grasps seen (world frame)."""
         w = self.world
-        observe = observe_pose(w)
+        observe = observe_pose(w, view)
         w.teleport_hand(observe)
         w.set_fingers(self.cfg.robot.gripper.max_width_m)
         w.step(0.2)
-        frame = w.camera.capture(int(w.data.time * 1e9))
-        gg = self.perception.detect(frame)
-        if len(gg) == 0:
+        return observe, self.perception.detect(w.camera.capture(int(w.data.time * 1e9)))
+
+    def attempt(self, n: int) -> GraspAttempt | None:
+        """Look, grasp, lift, judge. None when neither view shows a grasp the hand can reach
+        (looking again from the bin's other side when the first view has none)."""
+        w = self.world
+        for view in VIEWS:
+            observe, gg = self.look(view)
+            pick = self.executable(gg) if len(gg) else None
+            if pick is not None:
+                break
+        else:
             return None
+        k, goal = pick
         mu = self.judge_frame(gg)
         self.precisions.append(precision_at_k(mu))
         before = {i: w.object_pose(i)[2, 3] for i in w.in_bin()}
-        goal = base_T_tcp_from_grasp(gg.poses()[0], float(gg.depths[0]))
-        # A parallel grasp is the same turned half a turn about its approach; take the turn
-        # that keeps the wrist camera (on the hand's -x side) over the bin, off its walls.
-        if -goal[:2, 0] @ -goal[:2, 3] < 0:
-            goal = goal @ np.diag([-1.0, -1.0, 1.0, 1.0])
         pre = goal.copy()
         pre[:3, 3] -= PREGRASP_M * goal[:3, 2]
         # Open to the grasp's width (plus a little), not fully: the collision check placed the
         # pads there, and a fully open pad lands on whatever lies beside a narrow grasp.
-        w.set_fingers(min(float(gg.widths[0]) + OPEN_MARGIN_M, self.cfg.robot.gripper.max_width_m))
+        w.set_fingers(min(float(gg.widths[k]) + OPEN_MARGIN_M, self.cfg.robot.gripper.max_width_m))
         w.move_tcp(observe, pre, 0.6)
         w.move_tcp(pre, goal, 0.6)
         close_s = self.cfg.robot.gripper.closing_time_s
@@ -164,19 +189,28 @@ class BinScene:
             w.remove(picked[0])
         w.set_fingers(self.cfg.robot.gripper.max_width_m)
         w.step(0.3)
-        w.teleport_hand(observe)
+        w.teleport_hand(observe_pose(w))
         w.step(0.5)   # what fell settles before the next look
         return GraspAttempt(self.index, n, success, self.objects[picked[0]].name if success else None,
-                            float(gg.scores[0]), float(mu[0]), len(gg),
+                            float(gg.scores[k]), float(mu[k]), len(gg),
                             [self.objects[i].name for i in raised], len(picked))
 
     def clear(self, max_attempts: int, max_failures_in_row: int = 3) -> list[GraspAttempt]:
+        """Attempts until the bin is empty; `self.ending` says why it stopped."""
         self.settle()
         attempts: list[GraspAttempt] = []
         fails = 0
-        while self.world.in_bin() and len(attempts) < max_attempts and fails < max_failures_in_row:
+        self.ending = "cleared"
+        while self.world.in_bin():
+            if len(attempts) >= max_attempts:
+                self.ending = "attempt_limit"
+                break
+            if fails >= max_failures_in_row:
+                self.ending = "failures_in_row"
+                break
             a = self.attempt(len(attempts))
             if a is None:
+                self.ending = "no_grasp"
                 break
             attempts.append(a)
             fails = 0 if a.success else fails + 1
@@ -205,6 +239,7 @@ def run_grasps(cfg: CellConfig, objects: str = "procedural", scenes: int = 5, se
     attempts: list[GraspAttempt] = []
     cleared, picked, total, firsts, grasps_seen = 0, 0, 0, [], []
     precisions: list[dict[str, float]] = []
+    endings = {"cleared": 0, "no_grasp": 0, "failures_in_row": 0, "attempt_limit": 0}
     # On stderr and only on a terminal, so logs and --json stay clean.
     bar = tqdm(range(scenes), desc="eval grasps", unit="scene", file=sys.stderr,
                disable=None if show_progress else True)
@@ -222,6 +257,7 @@ def run_grasps(cfg: CellConfig, objects: str = "procedural", scenes: int = 5, se
         firsts.append(bool(got and got[0].success))
         grasps_seen += [a.grasps for a in got]
         precisions += scene.precisions
+        endings[scene.ending] += 1
         bar.set_postfix(picked=f"{picked}/{total}", cleared=cleared)
     n = len(attempts)
     ks = precisions[0].keys() if precisions else ("1", "10", "50")
@@ -233,8 +269,11 @@ def run_grasps(cfg: CellConfig, objects: str = "procedural", scenes: int = 5, se
         "object_success_rate": picked / total,
         "completion_rate": cleared / scenes,
         "grasps_per_scene": float(np.mean(grasps_seen)) if grasps_seen else 0.0,
+        "scene_endings": endings,
         "precision_at_k": {k: float(np.mean([p[k] for p in precisions])) if precisions else 0.0
                            for k in ks},
         "wall_s": time.perf_counter() - t0,
-        "attempt_log": [asdict(a) for a in attempts],
+        # JSON has no infinity: a grasp the judge fails outright reads null.
+        "attempt_log": [{**asdict(a), "true_mu": a.true_mu if np.isfinite(a.true_mu) else None}
+                        for a in attempts],
     }

@@ -93,3 +93,13 @@ def test_empty_mesh_is_refused(tmp_path):
 def test_precision_at_k_counts_missing_grasps_as_failures():
     p = precision_at_k(np.array([0.1, np.inf]), ks=(1, 4), thresholds=(0.5,))
     assert p == {"1": 1.0, "4": 0.25}
+
+
+def test_bench_labels_reports_its_rate():
+    from dyngrasp.config import parse_config
+    from dyngrasp.eval import bench_labels
+
+    cfg = parse_config({"perception": {"labels": {"points": 10, "views": 20, "angles": 4}}})
+    out = bench_labels.run(cfg, "box", seed=0)
+    assert out["grasps"] == 10 * 20 * 4 * 5 and out["grasps_per_s"] > 0
+    assert 0 <= out["graspness_mean"] <= 1
