@@ -36,7 +36,8 @@ def _bench_perception(args: argparse.Namespace) -> int:
     from dyngrasp.eval import bench_perception
     from dyngrasp.eval.reporting import emit
 
-    result = bench_perception.run(load_config(args.config), args.detector, args.frames, args.seed)
+    run = bench_perception.run_bin if args.scene == "bin" else bench_perception.run
+    result = run(load_config(args.config), args.detector, args.frames, args.seed)
     emit(result, args.json, "dyngrasp bench perception")
     return 0
 
@@ -243,12 +244,14 @@ def build_parser() -> argparse.ArgumentParser:
     motion.add_argument("--rtf-s", type=float, default=10.0, help="simulated seconds for the RTF")
     motion.set_defaults(func=_bench_motion)
     perc = bench_sub.add_parser(
-        "perception", help="ms per frame and per stage of the grasp detector on tank frames",
+        "perception", help="ms per frame and per stage of the grasp detector on tank or bin frames",
         epilog="example:\n  dyngrasp bench perception --detector analytic --json",
         formatter_class=argparse.RawDescriptionHelpFormatter)
     perc.add_argument("--config", help="cell config YAML")
     perc.add_argument("--detector", choices=["analytic"], default="analytic")
     perc.add_argument("--frames", type=int, default=60)
+    perc.add_argument("--scene", choices=["tank", "bin"], default="tank",
+                      help="tank: the wrist view over 8 fish; bin: bins of held-out objects")
     perc.add_argument("--seed", type=int, default=0)
     perc.add_argument("--json", action="store_true", help="print one JSON object last")
     perc.set_defaults(func=_bench_perception)

@@ -8,6 +8,39 @@ from dyngrasp.config import CellConfig
 from dyngrasp.eval.reporting import progress
 
 
+def run_bin(cfg: CellConfig, detector: str = "analytic", frames: int = 30, seed: int = 0) -> dict:
+    """Frames into bins of 6 held-out objects, from both observing views, each through the
+    detector with the bin's calibrated walls (as `eval grasps` runs it)."""
+    from dyngrasp.eval.grasps import BinScene
+    from dyngrasp.eval.objects import procedural_objects
+
+    stages: dict[str, list[float]] = {}
+    totals, grasps, points, raw = [], [], [], []
+    scene = None
+    for k in range(frames + 1):
+        if k % 6 == 0:
+            if scene is not None:
+                scene.world.close()
+            scene = BinScene(cfg, procedural_objects(6, seed * 1000 + k), k, seed, detector)
+            scene.settle()
+        _, gg = scene.look(k % 2)
+        if k == 0:
+            continue   # warm-up: first-call allocations are not the cost
+        st = scene.perception.last_stats
+        totals.append(st["total_ms"])
+        grasps.append(len(gg))
+        points.append(st["points"])
+        raw.append(st["raw_points"])
+        for name, ms in st["stages_ms"].items():
+            stages.setdefault(name, []).append(ms)
+    scene.world.close()
+    return {"total_ms_median": float(np.median(totals)), "total_ms_p95": float(np.percentile(totals, 95)),
+            "stages_ms": {k: float(np.median(v)) for k, v in stages.items()},
+            "grasps_per_frame": float(np.mean(grasps)), "points_per_frame": float(np.mean(points)),
+            "raw_points_per_frame": float(np.mean(raw)), "frames": frames, "scene": "bin",
+            "detector": detector, "seed": seed}
+
+
 def run(cfg: CellConfig, detector: str = "analytic", frames: int = 60, seed: int = 0) -> dict:
     """Frames from the ready pose over 8 swimming fish (30 Hz), each through the detector."""
     from dyngrasp.perception.analytic_perception import AnalyticPerception
@@ -49,4 +82,4 @@ def run(cfg: CellConfig, detector: str = "analytic", frames: int = 60, seed: int
             "grasps_per_frame": float(np.mean(grasps)), "points_per_frame": float(np.mean(points)),
             "raw_points_per_frame": float(np.mean(raw)),
             "postprocess_100_ms_median": float(np.median(post100)) if post100 else None,
-            "frames": frames, "detector": detector, "seed": seed}
+            "frames": frames, "scene": "tank", "detector": detector, "seed": seed}

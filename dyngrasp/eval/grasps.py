@@ -63,14 +63,17 @@ class BinPerception:
         # Seeds off the floor and walls (the cell's calibrated bin, like the tank crop): their
         # corners and top edges look antipodal to a single view but are fixed.
         self.bin_points = environment_points(0.008)
+        self.last_stats: dict = {}
         m = SEED_MARGIN_M
         self.seed_lims_world = (-sx / 2 + m, sx / 2 - m, -sy / 2 + m, sy / 2 - m, 0.008, 0.20)
 
     def detect(self, frame) -> GraspGroup:
+        t0 = time.perf_counter()
         cam = self.cfg.robot.camera
         cloud = cloud_from_rgbd(frame.rgb, frame.depth, frame.K, cam.min_range_m, cam.max_range_m)
         keep = lims_mask(cloud.points, self.lims_world, frame.base_T_cam)
         points, colors = cloud.points[keep], cloud.colors[keep]
+        self.last_stats = {"raw_points": float(len(points))}
         if len(points) == 0:
             return GraspGroup()
         # Seeds inside the bin only: the walls' top edges are antipodal too, but fixed.
@@ -83,8 +86,13 @@ class BinPerception:
         colors = np.concatenate([colors, np.full((len(walls), 3), 0.5, colors.dtype)])
         region = np.concatenate([region, np.zeros(len(walls), bool)])
         down_cam = frame.base_T_cam[:3, :3].T @ np.array([0.0, 0.0, -1.0])
-        gg, _ = self.detector.get_grasp(points, colors, region_mask=region, approach=down_cam,
-                                        approach_thresh=np.radians(self.cfg.perception.approach_thresh_deg))
+        t1 = time.perf_counter()
+        gg, vox = self.detector.get_grasp(points, colors, region_mask=region, approach=down_cam,
+                                          approach_thresh=np.radians(self.cfg.perception.approach_thresh_deg))
+        timing = dict(self.detector.last_timing_ms)
+        timing["cloud"] = timing.get("cloud", 0.0) + 1e3 * (t1 - t0)
+        self.last_stats.update(points=float(len(vox)), total_ms=1e3 * (time.perf_counter() - t0),
+                               stages_ms=timing)
         return gg.transform(frame.base_T_cam)
 
 

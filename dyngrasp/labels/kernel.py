@@ -21,18 +21,22 @@ NO_GRASP = np.float32(np.inf)
 
 
 @njit(cache=True, fastmath=True)
-def _one_rotation(rel, nrm, n_own, obs, n_obs, Rm, depths, finger_w, finger_l, height,
-                  max_w, margin, min_points, check_collision, band, mu_out, w_out, c_out, sx, sy, so):
+def _one_rotation(own, nrm, idx, n_own, obs, oidx, n_obs, origin, Rm, depths, finger_w, finger_l,
+                  height, max_w, margin, min_points, check_collision, band, mu_out, w_out, c_out,
+                  sx, sy, so):
     """Fills mu_out/w_out/c_out (D,) for one rotation; sx/sy/so are scratch buffers."""
     half_h = 0.5 * height
     reach_y = max_w + finger_w   # centering moves a pad's outer face at most this far
     n = 0
-    # Own points in the finger slab, then obstacles (so = 0 own, 1 obstacle).
+    # Own points in the finger slab (so = their index), then obstacles (so = -1).
     for k in range(n_own + n_obs):
         if k < n_own:
-            px, py, pz = rel[k, 0], rel[k, 1], rel[k, 2]
+            q = idx[k]
+            px, py, pz = own[q, 0] - origin[0], own[q, 1] - origin[1], own[q, 2] - origin[2]
         else:
-            px, py, pz = obs[k - n_own, 0], obs[k - n_own, 1], obs[k - n_own, 2]
+            q = oidx[k - n_own]
+            px, py, pz = obs[q, 0] - origin[0], obs[q, 1] - origin[1], obs[q, 2] - origin[2]
+            q = -1
         z = px * Rm[0, 2] + py * Rm[1, 2] + pz * Rm[2, 2]
         if abs(z) > half_h:
             continue
@@ -41,7 +45,7 @@ def _one_rotation(rel, nrm, n_own, obs, n_obs, Rm, depths, finger_w, finger_l, h
             continue
         sx[n] = px * Rm[0, 0] + py * Rm[1, 0] + pz * Rm[2, 0]
         sy[n] = y
-        so[n] = k
+        so[n] = q
         n += 1
     for di in range(depths.shape[0]):
         d = depths[di]
@@ -49,7 +53,7 @@ def _one_rotation(rel, nrm, n_own, obs, n_obs, Rm, depths, finger_w, finger_l, h
         lo, hi = np.inf, -np.inf
         li, hj, count = -1, -1, 0
         for j in range(n):
-            if so[j] >= n_own:
+            if so[j] < 0:
                 continue
             x, y = sx[j], sy[j]
             if x <= d and x >= x_lo and abs(y) <= 0.5 * max_w:
@@ -73,7 +77,7 @@ def _one_rotation(rel, nrm, n_own, obs, n_obs, Rm, depths, finger_w, finger_l, h
             x, yc = sx[j], abs(sy[j] - c)
             if yc > half + finger_w:
                 continue
-            if (x <= d and x >= x_lo and (yc >= half or so[j] >= n_own)) or \
+            if (x <= d and x >= x_lo and (yc >= half or so[j] < 0)) or \
                     (x < x_lo and x >= x_lo - finger_w):
                 hit = True
                 break
@@ -89,7 +93,7 @@ def _one_rotation(rel, nrm, n_own, obs, n_obs, Rm, depths, finger_w, finger_l, h
             for j in range(n):
                 k = so[j]
                 x, y = sx[j], sy[j]
-                if k >= n_own or x > d or x < x_lo or abs(y) > 0.5 * max_w:
+                if k < 0 or x > d or x < x_lo or abs(y) > 0.5 * max_w:
                     continue
                 cy = abs(nrm[k, 0] * Rm[0, 1] + nrm[k, 1] * Rm[1, 1] + nrm[k, 2] * Rm[2, 1])
                 if y - lo <= band:
@@ -107,29 +111,29 @@ def _one_rotation(rel, nrm, n_own, obs, n_obs, Rm, depths, finger_w, finger_l, h
 
 
 @njit(parallel=True, cache=True)
-def label_grasps(rel, nrm, n_own, obs, n_obs, rotations, depths, finger_w, finger_l, height,
-                 max_w, margin, min_points, check_collision=True, band=0.0):
+def label_grasps(own, nrm, idx, n_own, obs, oidx, n_obs, origins, rotations, depths, finger_w,
+                 finger_l, height, max_w, margin, min_points, check_collision=True, band=0.0):
     """Force-closure mu (inf: no grasp), width and centering shift, each (P, R, D) float32.
 
-    rel (P, K, 3): own points relative to each grasp origin, valid up to n_own[p];
-    nrm (P, K, 3): their outward normals; obs (P, Ko, 3), n_obs (P,): obstacle points
-    (other objects, the environment) relative to the same origins; check_collision=False
+    own (M, 3) points and nrm (M, 3) their normals; idx (P, K): the own points near each of the
+    P grasp origins (M, 3), valid up to n_own[p]; obs (Mo, 3), oidx (P, Ko), n_obs (P,): the
+    same for obstacle points (other objects, the environment); check_collision=False
     skips the gripper's collision test (detection defers it to post-processing); band > 0
     averages each contact's normal over the points that close to its contact plane; rotations (R, 3, 3) with
     columns x, y, z of the grasp frame, shared by all points, or (P, R, 3, 3) per point.
     """
-    P, R, D = rel.shape[0], rotations.shape[-3], depths.shape[0]
+    P, R, D = origins.shape[0], rotations.shape[-3], depths.shape[0]
     mu = np.empty((P, R, D), np.float32)
     width = np.empty((P, R, D), np.float32)
     shift = np.empty((P, R, D), np.float32)
-    cap = rel.shape[1] + obs.shape[1]
+    cap = idx.shape[1] + oidx.shape[1]
     for p in prange(P):
         sx = np.empty(cap)
         sy = np.empty(cap)
         so = np.empty(cap, np.int64)
         for r in range(R):
             Rm = rotations[r] if rotations.ndim == 3 else rotations[p, r]
-            _one_rotation(rel[p], nrm[p], n_own[p], obs[p], n_obs[p], Rm, depths,
+            _one_rotation(own, nrm, idx[p], n_own[p], obs, oidx[p], n_obs[p], origins[p], Rm, depths,
                           finger_w, finger_l, height, max_w, margin, min_points, check_collision, band,
                           mu[p, r], width[p, r], shift[p, r], sx, sy, so)
     return mu, width, shift

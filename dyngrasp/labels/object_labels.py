@@ -104,16 +104,16 @@ def contact_model(mesh: trimesh.Trimesh, spacing_m: float, seed: int) -> tuple[n
 
 
 def neighbourhoods(model: np.ndarray, origins: np.ndarray, k: int, radius: float,
-                   tree: cKDTree | None = None, contact_band_m: float = 0.0):
+                   tree: cKDTree | None = None):
     """Model points near each origin: (P, K) indices padded with 0, and how many are real."""
     tree = tree or cKDTree(model)
     k = min(k, len(model))
     _, idx = tree.query(origins, k=k, distance_upper_bound=radius)
     idx = idx.reshape(len(origins), k)
+    # The tree returns neighbours nearest first and pads the missing at the end, so the
+    # kernel reads the first n_own entries of each row.
     present = idx < len(model)
-    # Real neighbours first, so the kernel reads the first n_own entries.
-    order = np.argsort(~present, axis=1, kind="stable")
-    idx = np.take_along_axis(np.where(present, idx, 0), order, axis=1)
+    idx = np.where(present, idx, 0)
     return idx, present.sum(axis=1)
 
 
@@ -143,16 +143,16 @@ def run_kernel(own: np.ndarray, own_normals: np.ndarray, obstacles: np.ndarray |
     tree: a KD-tree of `own`, when the caller has one. contact_band_m: see `label_grasps`."""
     g = gripper
     radius = reach_m(g)
+    origins = np.ascontiguousarray(origins, dtype=np.float64)
     idx, n_own = neighbourhoods(own, origins, neighbours, radius, tree)
-    rel = own[idx] - origins[:, None]
-    nrm = own_normals[idx]
     if obstacles is not None and len(obstacles):
         oidx, n_obs = neighbourhoods(obstacles, origins, neighbours, radius)
-        obs = obstacles[oidx] - origins[:, None]
     else:
-        obs, n_obs = np.zeros((len(origins), 0, 3)), np.zeros(len(origins), np.int64)
-    return label_grasps(np.ascontiguousarray(rel), np.ascontiguousarray(nrm), n_own.astype(np.int64),
-                        np.ascontiguousarray(obs), n_obs.astype(np.int64),
+        obstacles = np.zeros((1, 3))
+        oidx, n_obs = np.zeros((len(origins), 0), np.int64), np.zeros(len(origins), np.int64)
+    f64 = lambda a: np.ascontiguousarray(a, dtype=np.float64)  # noqa: E731
+    return label_grasps(f64(own), f64(own_normals), idx.astype(np.int64), n_own.astype(np.int64),
+                        f64(obstacles), oidx.astype(np.int64), n_obs.astype(np.int64), origins,
                         np.ascontiguousarray(rotations.reshape(len(origins), -1, 3, 3) if per_origin
                                              else rotations.reshape(-1, 3, 3)),
                         np.asarray(depths, np.float64), g.finger_width_m, g.finger_length_m,

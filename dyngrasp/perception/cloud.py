@@ -96,16 +96,15 @@ def voxel_downsample(cloud: PointCloud, voxel_m: float = 0.005) -> PointCloud:
         raise PerceptionInputError(f"voxel size must be positive, got {voxel_m}")
     if len(cloud) == 0:
         return cloud
-    keys = np.floor(cloud.points / voxel_m).astype(np.int64)
-    _, inverse, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
-    inverse = inverse.ravel()
+    cells = np.floor(cloud.points / voxel_m).astype(np.int64)
+    cells -= cells.min(axis=0)
+    span = cells.max(axis=0) + 1
+    # One integer per voxel: a 1-D unique and bincounts are ~10x faster than unique rows and add.at.
+    keys = (cells[:, 0] * span[1] + cells[:, 1]) * span[2] + cells[:, 2]
+    _, inverse, counts = np.unique(keys, return_inverse=True, return_counts=True)
     n = len(counts)
-    pts = np.zeros((n, 3), np.float64)
-    cols = np.zeros((n, 3), np.float64)
-    np.add.at(pts, inverse, cloud.points)
-    np.add.at(cols, inverse, cloud.colors)
-    pts /= counts[:, None]
-    cols /= counts[:, None]
+    pts = np.column_stack([np.bincount(inverse, cloud.points[:, i], n) for i in range(3)]) / counts[:, None]
+    cols = np.column_stack([np.bincount(inverse, cloud.colors[:, i], n) for i in range(3)]) / counts[:, None]
     return PointCloud(pts.astype(np.float32), cols.astype(np.float32), dict(cloud.dropped))
 
 

@@ -12,6 +12,8 @@ frame, best first: move them with `gg.transform(base_T_cam)`, and execute one at
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 from scipy.spatial import cKDTree
 
@@ -31,6 +33,7 @@ class GraspDetector:
             raise NotImplementedError(
                 f"detector {detector!r} arrives with the learned geometry module; use 'analytic'")
         self.detector = AnalyticDetector(self.cfg.analytic, self.cfg.gripper, seed=seed)
+        self.last_timing_ms: dict[str, float] = {}   # per stage, of the last call
 
     def get_grasp(self, points: np.ndarray, colors: np.ndarray | None = None, lims=None,
                   region_mask: np.ndarray | None = None, approach: np.ndarray | None = None,
@@ -46,6 +49,7 @@ class GraspDetector:
             raise PerceptionInputError(f"colors must match points {points.shape}, got {colors.shape}")
         if approach_thresh is not None and approach is None:
             raise PerceptionInputError("approach_thresh needs an approach direction")
+        t0 = time.perf_counter()
         keep = np.isfinite(points).all(axis=1)
         if region_mask is not None:
             region_mask = np.asarray(region_mask, dtype=bool)
@@ -70,6 +74,8 @@ class GraspDetector:
         cloud = cloud.select(keep)
         cloud.dropped["outliers"] = int((~keep).sum())
         region = None if region is None else region[keep]
+        cloud_ms = 1e3 * (time.perf_counter() - t0)
         gg, _ = self.detector.get_grasp(cloud.points, cloud.colors, approach, approach_thresh,
                                         region, collision_detection, None if dense else -1)
+        self.last_timing_ms = {"cloud": cloud_ms, **self.detector.last_timing_ms}
         return gg, cloud
