@@ -103,3 +103,20 @@ def test_bench_labels_reports_its_rate():
     out = bench_labels.run(cfg, "box", seed=0)
     assert out["grasps"] == 10 * 20 * 4 * 5 and out["grasps_per_s"] > 0
     assert 0 <= out["graspness_mean"] <= 1
+
+
+def test_scene_labels_lose_the_grasps_a_wall_blocks(tmp_path):
+    from dyngrasp.labels.scene_labels import SceneLabeler, point_labels
+    from dyngrasp.geometry import make_T
+
+    box = trimesh.creation.box((0.03, 0.05, 0.05))
+    cfg = LabelConfig(points=30, views=40, angles=6)
+    alone = ObjectLabeler(cfg, cache=tmp_path).label(box)
+    obj = SceneObject.place(box, make_T(t=(0.0, 0.0, 0.025)), 0.003)
+    wall = np.array([[0.026, y, z] for y in np.linspace(-0.06, 0.06, 25)
+                     for z in np.linspace(0.0, 0.08, 17)])
+    [scene] = SceneLabeler(cfg).label([obj], [alone], wall)
+    assert scene.graspness.mean() < alone.graspness().mean()
+    assert np.all(scene.scores <= alone.scores + 1e-6)
+    near, gness = point_labels(np.array([[0.0, 0.0, 0.05], [0.3, 0.0, 0.0]]), [scene])
+    assert near.tolist() == [True, False] and gness[1] == 0.0
