@@ -73,7 +73,8 @@ def _eval_grasps(args: argparse.Namespace) -> int:
     from dyngrasp.eval.reporting import emit
 
     result = run_grasps(load_config(args.config), args.objects, args.scenes, args.seed,
-                        args.detector, args.per_scene, args.scale, clear=not args.top1_only)
+                        args.detector, args.per_scene, args.scale, clear=not args.top1_only,
+                        in_water=args.in_water)
     if not args.json:
         result = {k: v for k, v in result.items() if k != "attempt_log"}
     emit(result, args.json, "dyngrasp eval grasps")
@@ -328,6 +329,9 @@ def build_parser() -> argparse.ArgumentParser:
     gr.add_argument("--detector", choices=["analytic", "learned"], default="analytic")
     gr.add_argument("--per-scene", type=int, default=6, help="objects dropped into each bin")
     gr.add_argument("--scale", type=float, default=1.0, help="mesh units to metres (0.001 for mm)")
+    gr.add_argument("--in-water", action="store_true",
+                    help="the bin holds 6 cm of water: drag, suspended and sinking objects, "
+                         "the camera's underwater dropout")
     gr.add_argument("--top1-only", action="store_true",
                     help="one grasp per scene instead of clearing the bin")
     gr.add_argument("--json", action="store_true", help="print one JSON object last")

@@ -20,11 +20,15 @@ from dyngrasp.eval.objects import EvalObject, collision_parts
 from dyngrasp.geometry import make_T
 from robots import mjcf_path
 from sim_fish.camera import WristCamera
-from sim_fish.scene import container_geoms
+from sim_fish.scene import WATER_GROUP, container_geoms
 
 BIN_SIZE_XY = (0.30, 0.24)
 BIN_WALL_HEIGHT = 0.08
 FAR_AWAY = np.array([5.0, 0.0, -2.0])   # where picked objects go
+WATER_LEVEL_M = 0.06                     # with in_water: the bin holds water this deep
+# In water, every other object is neutrally buoyant (suspended, like the robot fish) and the
+# rest sink slowly to the floor; gravcomp is the fraction of gravity buoyancy cancels.
+IN_WATER_GRAVCOMP = (1.0, 0.85)
 # The TCP sits 0.14 m along the hand's z axis (rizon4.xml, site `tcp`).
 HAND_T_TCP = make_T(t=(0.0, 0.0, 0.14))
 
@@ -35,6 +39,7 @@ def _gripper_parts() -> tuple[str, str, str]:
     default = root.find("default")
     body = root.find(".//body[@name='gripper']")
     body.set("pos", "0 0 0")
+    body.set("childclass", "robot")   # as on the arm: no water drag on the hand
     acts = [a for a in root.find("actuator") if a.tag == "position"]
     return (ET.tostring(default, encoding="unicode"), ET.tostring(body, encoding="unicode"),
             "".join(ET.tostring(a, encoding="unicode") for a in acts))
@@ -68,8 +73,10 @@ def environment_points(spacing_m: float = 0.005) -> np.ndarray:
     return np.concatenate(out)
 
 
-def build_bin_xml(cfg: CellConfig, objects: list[EvalObject], drops: list[np.ndarray]) -> str:
-    """MJCF of the bin, the objects dropped from `drops` (4x4 world poses) and the hand."""
+def build_bin_xml(cfg: CellConfig, objects: list[EvalObject], drops: list[np.ndarray],
+                  in_water: bool = False) -> str:
+    """MJCF of the bin, the objects dropped from `drops` (4x4 world poses) and the hand; with
+    in_water the bin holds water (fluid drag, buoyancy, the camera's underwater dropout)."""
     default, gripper, actuators = _gripper_parts()
     assets, bodies = [], []
     for i, (obj, pose) in enumerate(zip(objects, drops)):
@@ -81,14 +88,21 @@ def build_bin_xml(cfg: CellConfig, objects: list[EvalObject], drops: list[np.nda
                          f'rgba="{rgba}" condim="4" friction="1 0.02 0.001"/>')
         q = Rotation.from_matrix(pose[:3, :3]).as_quat(scalar_first=True)
         p = pose[:3, 3]
+        buoyancy = f' gravcomp="{IN_WATER_GRAVCOMP[i % 2]}"' if in_water else ""
         bodies.append(f'<body name="obj{i}" pos="{p[0]:.4f} {p[1]:.4f} {p[2]:.4f}" '
-                      f'quat="{q[0]:.6f} {q[1]:.6f} {q[2]:.6f} {q[3]:.6f}"><freejoint name="obj{i}"/>'
-                      + "".join(geoms) + "</body>")
+                      f'quat="{q[0]:.6f} {q[1]:.6f} {q[2]:.6f} {q[3]:.6f}"{buoyancy}>'
+                      f'<freejoint name="obj{i}"/>' + "".join(geoms) + "</body>")
     cam = cfg.robot.camera
+    tank = cfg.sim.tank
+    fluid = f'density="{tank.fluid_density}" viscosity="{tank.fluid_viscosity}"' if in_water else ""
+    sx, sy = BIN_SIZE_XY
+    water = (f'<geom name="water" type="box" pos="0 0 {WATER_LEVEL_M / 2}" size="{sx / 2} {sy / 2} '
+             f'{WATER_LEVEL_M / 2}" rgba="0.2 0.5 0.9 0.25" contype="0" conaffinity="0" '
+             f'group="{WATER_GROUP}"/>') if in_water else ""
     return f"""
 <mujoco model="dyngrasp_bin">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.002" integrator="implicitfast" cone="elliptic" impratio="10"/>
+  <option timestep="0.002" integrator="implicitfast" cone="elliptic" impratio="10" {fluid}/>
   <visual><quality shadowsize="0" offsamples="0"/>
     <global offwidth="{max(cam.width_px, 640)}" offheight="{max(cam.height_px, 480)}"/></visual>
   {default}
@@ -97,6 +111,7 @@ def build_bin_xml(cfg: CellConfig, objects: list[EvalObject], drops: list[np.nda
     <light pos="0 0 1.5" dir="0 0 -1" directional="true" diffuse="0.7 0.7 0.7"/>
     <geom name="table" type="plane" pos="0 0 -0.02" size="1 1 0.1" rgba="0.5 0.5 0.5 1"/>
     {"".join(bin_geoms())}
+    {water}
     <body name="hand_target" mocap="true" pos="0 0 0.6"/>
     <body name="hand" pos="0 0 0.6" gravcomp="1"><freejoint name="hand"/>{gripper}</body>
     {"".join(bodies)}
@@ -117,15 +132,18 @@ class BinObjectState:
 class BinWorld:
     """Physics of one bin scene with the floating hand; time advances only in `step`."""
 
-    def __init__(self, cfg: CellConfig, objects: list[EvalObject], rng: np.random.Generator):
-        self.cfg, self.objects, self.rng = cfg, objects, rng
+    def __init__(self, cfg: CellConfig, objects: list[EvalObject], rng: np.random.Generator,
+                 in_water: bool = False):
+        self.cfg, self.objects, self.rng, self.in_water = cfg, objects, rng, in_water
         drops = []
         sx, sy = BIN_SIZE_XY
         for i in range(len(objects)):
             R = Rotation.random(random_state=int(rng.integers(2**31))).as_matrix()
             xy = rng.uniform([-sx / 2 + 0.05, -sy / 2 + 0.05], [sx / 2 - 0.05, sy / 2 - 0.05])
-            drops.append(make_T(R, (xy[0], xy[1], 0.06 + 0.06 * i)))
-        self.model = mujoco.MjModel.from_xml_string(build_bin_xml(cfg, objects, drops))
+            # In water the suspended ones stay where they are put: put them in the water.
+            z = rng.uniform(0.02, WATER_LEVEL_M - 0.015) if in_water else 0.06 + 0.06 * i
+            drops.append(make_T(R, (xy[0], xy[1], z)))
+        self.model = mujoco.MjModel.from_xml_string(build_bin_xml(cfg, objects, drops, in_water))
         self.data = mujoco.MjData(self.model)
         m = self.model
         self._hand_mocap = m.body_mocapid[m.body("hand_target").id]
@@ -141,7 +159,7 @@ class BinWorld:
         self.removed = [False] * len(objects)
         self.set_fingers(cfg.robot.gripper.max_width_m)
         self.camera = WristCamera(m, self.data, cfg.robot.camera, cfg.robot.camera_noise,
-                                  water_z=-10.0, rng=rng)
+                                  water_z=WATER_LEVEL_M if in_water else -10.0, rng=rng)
         mujoco.mj_forward(m, self.data)
         self.hand_T_cam = np.linalg.inv(self.world_T_hand()) @ self.camera.world_T_cam()
 

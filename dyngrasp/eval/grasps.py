@@ -110,10 +110,10 @@ class BinScene:
     """One seeded bin scene, cleared attempt by attempt."""
 
     def __init__(self, cfg: CellConfig, objects: list[EvalObject], index: int, seed: int,
-                 detector: str):
+                 detector: str, in_water: bool = False):
         self.cfg, self.objects, self.index = cfg, objects, index
         self.rng = np.random.default_rng([seed, index])
-        self.world = BinWorld(cfg, objects, self.rng)
+        self.world = BinWorld(cfg, objects, self.rng, in_water)
         self.perception = BinPerception(cfg, detector, seed + index)
         self.environment = environment_points()
         self.precisions: list[dict[str, float]] = []
@@ -236,7 +236,7 @@ def make_objects(spec: str, count: int, seed: int, scale: float) -> list[EvalObj
 
 def run_grasps(cfg: CellConfig, objects: str = "procedural", scenes: int = 5, seed: int = 0,
                detector: str = "analytic", per_scene: int = 6, scale: float = 1.0,
-               clear: bool = True, show_progress: bool = True) -> dict:
+               clear: bool = True, show_progress: bool = True, in_water: bool = False) -> dict:
     """Evaluate `detector` on `scenes` seeded bins; the result holds the issue's JSON keys."""
     if detector not in DETECTORS:
         raise DyngraspError(f"--detector {detector!r}: one of {DETECTORS} "
@@ -253,7 +253,7 @@ def run_grasps(cfg: CellConfig, objects: str = "procedural", scenes: int = 5, se
                disable=None if show_progress else True)
     for s in bar:
         objs = make_objects(objects, per_scene, seed * 1000 + s, scale)
-        scene = BinScene(cfg, objs, s, seed, detector)
+        scene = BinScene(cfg, objs, s, seed, detector, in_water)
         try:
             got = scene.clear(2 * per_scene if clear else 1)
         finally:
@@ -271,7 +271,7 @@ def run_grasps(cfg: CellConfig, objects: str = "procedural", scenes: int = 5, se
     ks = precisions[0].keys() if precisions else ("1", "10", "50")
     return {
         "detector": detector, "object_source": objects, "scenes": scenes, "objects": total,
-        "seed": seed, "attempts": n,
+        "seed": seed, "in_water": in_water, "attempts": n,
         "top1_success_rate": float(np.mean(firsts)),
         "attempt_success_rate": float(sum(a.success for a in attempts) / n) if n else 0.0,
         "object_success_rate": picked / total,

@@ -94,3 +94,15 @@ def test_eval_grasps_end_to_end_clears_part_of_a_small_bin():
 def test_unknown_detector_is_refused():
     with pytest.raises(DyngraspError, match="detector"):
         run_grasps(CellConfig(), detector="learned", scenes=1)
+
+
+def test_in_water_some_objects_stay_suspended_and_the_rest_sink():
+    boxes = [EvalObject(f"box{i}", trimesh.creation.box((0.03, 0.03, 0.03))) for i in range(2)]
+    world = BinWorld(CellConfig(), boxes, np.random.default_rng(0), in_water=True)
+    world.place(0, make_T(t=(-0.06, 0, 0.04)))
+    world.place(1, make_T(t=(0.06, 0, 0.04)))
+    world.teleport_hand(make_T(DOWN_R, (0, 0, 0.4)))
+    world.step(1.0)
+    assert abs(world.object_pose(0)[2, 3] - 0.04) < 0.005      # neutrally buoyant
+    assert world.object_pose(1)[2, 3] < 0.025                   # sinks toward the floor
+    world.close()
