@@ -69,12 +69,15 @@ def _docs_config(args: argparse.Namespace) -> int:
 
 
 def _eval_grasps(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
     from dyngrasp.eval.grasps import run_grasps
     from dyngrasp.eval.reporting import emit
 
     result = run_grasps(load_config(args.config), args.objects, args.scenes, args.seed,
                         args.detector, args.per_scene, args.scale, clear=not args.top1_only,
-                        in_water=args.in_water)
+                        in_water=args.in_water,
+                        report_dir=Path(args.report) if args.report else None)
     if not args.json:
         result = {k: v for k, v in result.items() if k != "attempt_log"}
     emit(result, args.json, "dyngrasp eval grasps")
@@ -332,6 +335,7 @@ def build_parser() -> argparse.ArgumentParser:
     gr.add_argument("--in-water", action="store_true",
                     help="the bin holds 6 cm of water: drag, suspended and sinking objects, "
                          "the camera's underwater dropout")
+    gr.add_argument("--report", help="write an HTML report with plots into this folder")
     gr.add_argument("--top1-only", action="store_true",
                     help="one grasp per scene instead of clearing the bin")
     gr.add_argument("--json", action="store_true", help="print one JSON object last")

@@ -36,6 +36,7 @@ PREGRASP_M = 0.10
 SEED_MARGIN_M = 0.015
 OPEN_MARGIN_M = 0.01
 VIEWS = (0, 1)
+PRECISION_TOP = 50   # grasps per frame the judge scores for precision@k
 
 
 @dataclass(frozen=True)
@@ -46,9 +47,19 @@ class GraspAttempt:
     object: str | None       # what was lifted (None: nothing)
     score: float
     true_mu: float           # the judge's force-closure mu of the executed grasp (inf: fails)
+    target: str | None       # the object the judge finds between its pads
     grasps: int              # grasps the detector returned on that frame
     raised: list[str]        # objects that rose with the hand, held or not
     held: int                # of those, how many still touched the hand at the top
+
+
+@dataclass(frozen=True)
+class GraspExample:
+    """A frame's cloud and grasps (world frame) and the one executed, for reports."""
+
+    cloud: np.ndarray
+    grasps: GraspGroup
+    executed: int
 
 
 class BinPerception:
@@ -64,6 +75,7 @@ class BinPerception:
         # corners and top edges look antipodal to a single view but are fixed.
         self.bin_points = environment_points(0.008)
         self.last_stats: dict = {}
+        self.last_cloud_world = np.zeros((0, 6))   # x y z r g b of the last voxelised cloud
         m = SEED_MARGIN_M
         self.seed_lims_world = (-sx / 2 + m, sx / 2 - m, -sy / 2 + m, sy / 2 - m, 0.008, 0.20)
 
@@ -93,6 +105,8 @@ class BinPerception:
         timing["cloud"] = timing.get("cloud", 0.0) + 1e3 * (t1 - t0)
         self.last_stats.update(points=float(len(vox)), total_ms=1e3 * (time.perf_counter() - t0),
                                stages_ms=timing)
+        R, t = frame.base_T_cam[:3, :3], frame.base_T_cam[:3, 3]
+        self.last_cloud_world = np.column_stack([vox.points @ R.T + t, vox.colors])
         return gg.transform(frame.base_T_cam)
 
 
@@ -117,19 +131,21 @@ class BinScene:
         self.perception = BinPerception(cfg, detector, seed + index)
         self.environment = environment_points()
         self.precisions: list[dict[str, float]] = []
+        self.examples: list[GraspExample] = []
         self.ending = ""
 
     def settle(self, seconds: float = 1.5) -> None:
         self.world.teleport_hand(observe_pose(self.world))
         self.world.step(seconds)
 
-    def judge_frame(self, gg: GraspGroup) -> np.ndarray:
-        """The judge's mu for the top 50 grasps, on the true meshes of what is in the bin."""
+    def judge_frame(self, gg: GraspGroup, count: int) -> tuple[np.ndarray, list[str | None]]:
+        """The judge's mu for the top `count` grasps on the true meshes of what is in the bin,
+        and the object each closes on (None: none)."""
         inside = self.world.in_bin()
         objs = [SceneObject.place(self.objects[i].mesh, self.world.object_pose(i), 0.003)
                 for i in inside]
-        mu, _ = GraspJudge(objs, self.environment, self.cfg.perception.gripper).judge(gg[:50])
-        return mu
+        mu, held = GraspJudge(objs, self.environment, self.cfg.perception.gripper).judge(gg[:count])
+        return mu, [self.objects[inside[h]].name if h >= 0 else None for h in held]
 
     def executable(self, gg: GraspGroup) -> tuple[int, np.ndarray] | None:
         """The best grasp the hand can reach without its housing or camera hitting the bin,
@@ -168,8 +184,10 @@ class BinScene:
         else:
             return None
         k, goal = pick
-        mu = self.judge_frame(gg)
-        self.precisions.append(precision_at_k(mu))
+        mu, held = self.judge_frame(gg, max(PRECISION_TOP, k + 1))
+        self.precisions.append(precision_at_k(mu[:PRECISION_TOP]))
+        if not self.examples:
+            self.examples.append(GraspExample(self.perception.last_cloud_world, gg, k))
         before = {i: w.object_pose(i)[2, 3] for i in w.in_bin()}
         pre = goal.copy()
         pre[:3, 3] -= PREGRASP_M * goal[:3, 2]
@@ -200,7 +218,7 @@ class BinScene:
         w.teleport_hand(observe_pose(w))
         w.step(0.5)   # what fell settles before the next look
         return GraspAttempt(self.index, n, success, self.objects[picked[0]].name if success else None,
-                            float(gg.scores[k]), float(mu[k]), len(gg),
+                            float(gg.scores[k]), float(mu[k]), held[k], len(gg),
                             [self.objects[i].name for i in raised], len(picked))
 
     def clear(self, max_attempts: int, max_failures_in_row: int = 3) -> list[GraspAttempt]:
@@ -236,7 +254,8 @@ def make_objects(spec: str, count: int, seed: int, scale: float) -> list[EvalObj
 
 def run_grasps(cfg: CellConfig, objects: str = "procedural", scenes: int = 5, seed: int = 0,
                detector: str = "analytic", per_scene: int = 6, scale: float = 1.0,
-               clear: bool = True, show_progress: bool = True, in_water: bool = False) -> dict:
+               clear: bool = True, show_progress: bool = True, in_water: bool = False,
+               report_dir: Path | None = None) -> dict:
     """Evaluate `detector` on `scenes` seeded bins; the result holds the issue's JSON keys."""
     if detector not in DETECTORS:
         raise DyngraspError(f"--detector {detector!r}: one of {DETECTORS} "
@@ -247,6 +266,7 @@ def run_grasps(cfg: CellConfig, objects: str = "procedural", scenes: int = 5, se
     attempts: list[GraspAttempt] = []
     cleared, picked, total, firsts, grasps_seen = 0, 0, 0, [], []
     precisions: list[dict[str, float]] = []
+    examples: list[tuple[int, GraspExample, bool]] = []
     endings = {"cleared": 0, "no_grasp": 0, "failures_in_row": 0, "attempt_limit": 0}
     # On stderr and only on a terminal, so logs and --json stay clean.
     bar = tqdm(range(scenes), desc="eval grasps", unit="scene", file=sys.stderr,
@@ -266,10 +286,11 @@ def run_grasps(cfg: CellConfig, objects: str = "procedural", scenes: int = 5, se
         grasps_seen += [a.grasps for a in got]
         precisions += scene.precisions
         endings[scene.ending] += 1
+        examples += [(s, ex, bool(got and got[0].success)) for ex in scene.examples]
         bar.set_postfix(picked=f"{picked}/{total}", cleared=cleared)
     n = len(attempts)
     ks = precisions[0].keys() if precisions else ("1", "10", "50")
-    return {
+    result = {
         "detector": detector, "object_source": objects, "scenes": scenes, "objects": total,
         "seed": seed, "in_water": in_water, "attempts": n,
         "top1_success_rate": float(np.mean(firsts)),
@@ -285,3 +306,8 @@ def run_grasps(cfg: CellConfig, objects: str = "procedural", scenes: int = 5, se
         "attempt_log": [{**asdict(a), "true_mu": a.true_mu if np.isfinite(a.true_mu) else None}
                         for a in attempts],
     }
+    if report_dir is not None:
+        from dyngrasp.eval.grasps_report import write_grasps_report  # noqa: PLC0415 - matplotlib
+
+        result["report"] = str(write_grasps_report(Path(report_dir), result, examples))
+    return result

@@ -21,20 +21,20 @@ from dyngrasp.eval.referee import FAILURE_CAUSES, EpisodeResult  # noqa: E402
 MAX_ATTEMPT_PLOTS = 24
 
 
-def _save(fig, path: Path) -> str:
+def save_figure(fig, path: Path) -> str:
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
     return path.name
 
 
-def _bars(path: Path, labels, values, title: str, ylabel: str, colour: str = "tab:blue") -> str:
+def bar_chart(path: Path, labels, values, title: str, ylabel: str, colour: str = "tab:blue") -> str:
     fig, ax = plt.subplots(figsize=(6, 3))
     ax.bar([str(x) for x in labels], values, color=colour)
     ax.set_title(title)
     ax.set_ylabel(ylabel)
     ax.tick_params(axis="x", labelrotation=30)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def _attempt_plot(path: Path, ep: EpisodeResult, k: int) -> str:
@@ -56,7 +56,7 @@ def _attempt_plot(path: Path, ep: EpisodeResult, k: int) -> str:
     ax.set_ylabel("y (m, base)")
     ax.set_aspect("equal", adjustable="datalim")
     ax.legend(fontsize=7, loc="best")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def write_catch_report(out_dir: Path, summary: dict, episodes: list[EpisodeResult]) -> Path:
@@ -64,9 +64,9 @@ def write_catch_report(out_dir: Path, summary: dict, episodes: list[EpisodeResul
     out_dir.mkdir(parents=True, exist_ok=True)
     per = summary["per_episode"]
     images = [
-        _bars(out_dir / "success_per_episode.png", [e["seed"] for e in per],
+        bar_chart(out_dir / "success_per_episode.png", [e["seed"] for e in per],
               [e["attempt_success_rate"] for e in per], "attempt success per episode (by seed)", "rate"),
-        _bars(out_dir / "failures.png", FAILURE_CAUSES, [summary["failures"][c] for c in FAILURE_CAUSES],
+        bar_chart(out_dir / "failures.png", FAILURE_CAUSES, [summary["failures"][c] for c in FAILURE_CAUSES],
               "failed attempts by cause", "attempts", "tab:red"),
     ]
     ttg = [t for e in per for t in e["time_to_grasp_s"]]
@@ -74,7 +74,7 @@ def write_catch_report(out_dir: Path, summary: dict, episodes: list[EpisodeResul
     ax.hist(ttg, bins=max(5, min(30, len(ttg))), color="tab:green")
     ax.set_title("time to grasp (track start -> fingers closed)")
     ax.set_xlabel("s")
-    images.append(_save(fig, out_dir / "time_to_grasp.png"))
+    images.append(save_figure(fig, out_dir / "time_to_grasp.png"))
     attempt_images = []
     for ep in episodes:
         for k in range(len(ep.attempts)):
@@ -83,7 +83,7 @@ def write_catch_report(out_dir: Path, summary: dict, episodes: list[EpisodeResul
     keys = ["episodes", "attempts", "catches", "attempt_success_rate", "object_success_rate",
             "time_to_grasp_s_median", "time_to_grasp_s_p90", "lost_tracks", "perception", "tracker",
             "predictor", "fish", "seed"]
-    rows = "".join(f"<tr><th>{k}</th><td>{html.escape(_fmt(summary.get(k)))}</td></tr>" for k in keys)
+    rows = "".join(f"<tr><th>{k}</th><td>{html.escape(fmt(summary.get(k)))}</td></tr>" for k in keys)
     imgs = "".join(f'<img src="{name}" alt="{name}">' for name in images)
     attempts = "".join(f'<img src="{name}" alt="{name}" width="320">' for name in attempt_images)
     more = len([a for e in episodes for a in e.attempts]) - len(attempt_images)
@@ -104,5 +104,5 @@ def write_catch_report(out_dir: Path, summary: dict, episodes: list[EpisodeResul
     return index
 
 
-def _fmt(v) -> str:
+def fmt(v) -> str:
     return f"{v:.3f}" if isinstance(v, float) else str(v)

@@ -31,3 +31,19 @@ def test_catch_report_is_well_formed(tmp_path):
     for src in parser.src:
         image = plt.imread(tmp_path / "report" / src)
         assert image.shape[0] > 50 and image.shape[1] > 50 and image.std() > 0
+
+
+def test_grasps_report_is_well_formed(tmp_path):
+    from dyngrasp.eval.grasps import run_grasps
+
+    summary = run_grasps(CellConfig(), "procedural", scenes=1, seed=0, per_scene=2,
+                         show_progress=False, report_dir=tmp_path / "report")
+    page = (tmp_path / "report" / "index.html").read_text()
+    parser = _Images()
+    parser.feed(page)
+    parser.close()
+    assert {"html", "table", "img"} <= set(parser.tags)
+    assert len(parser.src) == 2 + (1 if summary["attempts"] else 0)   # 2 summary plots + bin 0
+    for src in parser.src:
+        image = plt.imread(tmp_path / "report" / src)
+        assert image.shape[0] > 50 and image.shape[1] > 50 and image.std() > 0
