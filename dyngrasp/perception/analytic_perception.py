@@ -12,8 +12,7 @@ import numpy as np
 from dyngrasp.config import CameraConfig, PerceptionConfig
 from dyngrasp.perception.analytic import AnalyticDetector
 from dyngrasp.perception.base import PerceptionResult
-from dyngrasp.perception.cloud import (cloud_from_rgbd, crop, outside_boxes, sparse_outliers,
-                                       voxel_downsample)
+from dyngrasp.perception.cloud import cloud_from_rgbd, crop, outside_boxes, voxel_downsample
 from dyngrasp.perception.frame import RGBDFrame
 
 FEATURE_DIM = 3 + 12   # mean colour between the fingers, then the pose (R row-major, t)
@@ -41,8 +40,8 @@ class AnalyticPerception:
         raw_points = len(cloud)
         cloud = cloud.select(outside_boxes(cloud.points, self.tcp_T_cam, self.cfg.self_filter_tcp))
         cloud = voxel_downsample(cloud, self.cfg.voxel_m)
-        a = self.cfg.analytic
-        cloud = cloud.select(~sparse_outliers(cloud.points, a.outlier_radius_m, a.outlier_min_neighbours))
+        # No sparse-outlier pass here (GraspDetector has one): most returns from under the water
+        # drop, and what is left of a fish is sparse enough for the pass to erode it.
         self.last_cloud = cloud.points
         t1 = time.perf_counter()
         down_cam = frame.base_T_cam[:3, :3].T @ np.array([0.0, 0.0, -1.0])
