@@ -1,6 +1,7 @@
 """The command line: every command documents an example; clear errors instead of tracebacks."""
 
 import os
+import shutil
 import subprocess
 import sys
 
@@ -37,3 +38,14 @@ def test_eval_grasps_with_a_missing_mesh_folder_is_a_clear_error(tmp_path):
                           text=True, timeout=120)
     assert done.returncode == 2
     assert "not a folder" in done.stderr and "Traceback" not in done.stderr
+
+
+@pytest.mark.skipif(shutil.which("xvfb-run") is None, reason="needs xvfb-run (Debian: xvfb)")
+def test_sim_viewer_opens_on_a_virtual_display(tmp_path):
+    done = subprocess.run(["xvfb-run", "-a", "-s", "-screen 0 1024x768x24", sys.executable, "-m",
+                           "dyngrasp.cli", "sim", "--viewer", "--episodes", "1", "--fish", "2",
+                           "--time-limit", "2", "--endpoint", "tcp/127.0.0.1:7563", "--report",
+                           str(tmp_path / "sim.json")], capture_output=True, text=True, timeout=180)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "viewer open" in done.stderr and "Traceback" not in done.stderr
+    assert (tmp_path / "sim.json").exists()

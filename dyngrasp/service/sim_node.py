@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 import threading
 import time
 from collections import deque
@@ -145,6 +146,8 @@ class SimNode:
             import mujoco.viewer
 
             view = mujoco.viewer.launch_passive(tank.model, tank.data)
+            print(f"sim: viewer open on {os.environ.get('DISPLAY') or os.environ.get('WAYLAND_DISPLAY')}",
+                  file=sys.stderr, flush=True)
         wall0 = started = time.perf_counter()
         self._publish_event("episode_started", offset, seed=seed, fish=cfg.sim.fish.count)
         try:
