@@ -49,6 +49,7 @@ class GraspAttempt:
     true_mu: float           # the judge's force-closure mu of the executed grasp (inf: fails)
     target: str | None       # the object the judge finds between its pads
     grasps: int              # grasps the detector returned on that frame
+    rank: int                # the executed grasp's place in the detector's list (0: its best)
     raised: list[str]        # objects that rose with the hand, held or not
     held: int                # of those, how many still touched the hand at the top
 
@@ -218,7 +219,7 @@ class BinScene:
         w.teleport_hand(observe_pose(w))
         w.step(0.5)   # what fell settles before the next look
         return GraspAttempt(self.index, n, success, self.objects[picked[0]].name if success else None,
-                            float(gg.scores[k]), float(mu[k]), held[k], len(gg),
+                            float(gg.scores[k]), float(mu[k]), held[k], len(gg), k,
                             [self.objects[i].name for i in raised], len(picked))
 
     def clear(self, max_attempts: int, max_failures_in_row: int = 3) -> list[GraspAttempt]:
@@ -264,7 +265,7 @@ def run_grasps(cfg: CellConfig, objects: str = "procedural", scenes: int = 5, se
         raise DyngraspError("--scenes and --objects-per-scene must be at least 1")
     t0 = time.perf_counter()
     attempts: list[GraspAttempt] = []
-    cleared, picked, total, firsts, grasps_seen = 0, 0, 0, [], []
+    cleared, picked, total, firsts, grasps_seen, first_rank0 = 0, 0, 0, [], [], []
     precisions: list[dict[str, float]] = []
     examples: list[tuple[int, GraspExample, bool]] = []
     endings = {"cleared": 0, "no_grasp": 0, "failures_in_row": 0, "attempt_limit": 0}
@@ -283,6 +284,8 @@ def run_grasps(cfg: CellConfig, objects: str = "procedural", scenes: int = 5, se
         picked += sum(a.success for a in got)
         cleared += int(sum(a.success for a in got) == per_scene)
         firsts.append(bool(got and got[0].success))
+        if got:
+            first_rank0.append(got[0].rank == 0)
         grasps_seen += [a.grasps for a in got]
         precisions += scene.precisions
         endings[scene.ending] += 1
@@ -294,6 +297,9 @@ def run_grasps(cfg: CellConfig, objects: str = "procedural", scenes: int = 5, se
         "detector": detector, "object_source": objects, "scenes": scenes, "objects": total,
         "seed": seed, "in_water": in_water, "attempts": n,
         "top1_success_rate": float(np.mean(firsts)),
+        # How often the first attempt's grasp was the detector's very best (else the best the
+        # hand could reach without its housing or camera hitting the bin).
+        "top1_rank0_rate": float(np.mean(first_rank0)) if first_rank0 else 0.0,
         "attempt_success_rate": float(sum(a.success for a in attempts) / n) if n else 0.0,
         "object_success_rate": picked / total,
         "completion_rate": cleared / scenes,
