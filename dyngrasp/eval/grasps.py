@@ -134,6 +134,7 @@ class BinScene:
         self.precisions: list[dict[str, float]] = []
         self.examples: list[GraspExample] = []
         self.ending = ""
+        self.out_of_bin = 0   # objects knocked out of the bin (neither picked nor left in it)
 
     def settle(self, seconds: float = 1.5) -> None:
         self.world.teleport_hand(observe_pose(self.world))
@@ -241,6 +242,9 @@ class BinScene:
                 break
             attempts.append(a)
             fails = 0 if a.success else fails + 1
+        w = self.world
+        self.out_of_bin = sum(1 for i in range(len(self.objects))
+                              if not w.removed[i] and i not in w.in_bin())
         return attempts
 
 
@@ -266,6 +270,7 @@ def run_grasps(cfg: CellConfig, objects: str = "procedural", scenes: int = 5, se
     t0 = time.perf_counter()
     attempts: list[GraspAttempt] = []
     cleared, picked, total, firsts, grasps_seen, first_rank0 = 0, 0, 0, [], [], []
+    out_of_bin = 0
     precisions: list[dict[str, float]] = []
     examples: list[tuple[int, GraspExample, bool]] = []
     endings = {"cleared": 0, "no_grasp": 0, "failures_in_row": 0, "attempt_limit": 0}
@@ -289,6 +294,7 @@ def run_grasps(cfg: CellConfig, objects: str = "procedural", scenes: int = 5, se
         grasps_seen += [a.grasps for a in got]
         precisions += scene.precisions
         endings[scene.ending] += 1
+        out_of_bin += scene.out_of_bin
         examples += [(s, ex, bool(got and got[0].success)) for ex in scene.examples]
         bar.set_postfix(picked=f"{picked}/{total}", cleared=cleared)
     n = len(attempts)
@@ -305,6 +311,7 @@ def run_grasps(cfg: CellConfig, objects: str = "procedural", scenes: int = 5, se
         "completion_rate": cleared / scenes,
         "grasps_per_scene": float(np.mean(grasps_seen)) if grasps_seen else 0.0,
         "scene_endings": endings,
+        "objects_out_of_bin": out_of_bin,
         "precision_at_k": {k: float(np.mean([p[k] for p in precisions])) if precisions else 0.0
                            for k in ks},
         "wall_s": time.perf_counter() - t0,
