@@ -23,7 +23,8 @@ def run_bin(cfg: CellConfig, detector: str = "analytic", frames: int = 30, seed:
                 scene.world.close()
             scene = BinScene(cfg, procedural_objects(6, seed * 1000 + k), k, seed, detector)
             scene.settle()
-        _, gg = scene.look(k % 2)
+        _, frame = scene.look(k % 2)
+        gg = scene.perception.detect(frame)
         if k == 0:
             continue   # warm-up: first-call allocations are not the cost
         st = scene.perception.last_stats

@@ -35,7 +35,11 @@ LIFT_M = 0.15
 PREGRASP_M = 0.10
 SEED_MARGIN_M = 0.015
 OPEN_MARGIN_M = 0.01
-VIEWS = (0, 1)
+_T = np.radians(25.0)
+# (view to look from, or None: the last frame again; approach direction in the world), in turn.
+LOOKS = ((0, np.array([0.0, 0.0, -1.0])), (1, np.array([0.0, 0.0, -1.0])),
+         *((None, np.array([np.sin(_T) * c, np.sin(_T) * s, -np.cos(_T)]))
+           for c, s in ((1, 0), (-1, 0), (0, 1), (0, -1))))
 PRECISION_TOP = 50   # grasps per frame the judge scores for precision@k
 
 
@@ -80,7 +84,8 @@ class BinPerception:
         m = SEED_MARGIN_M
         self.seed_lims_world = (-sx / 2 + m, sx / 2 - m, -sy / 2 + m, sy / 2 - m, 0.008, 0.20)
 
-    def detect(self, frame) -> GraspGroup:
+    def detect(self, frame, approach_world: np.ndarray = np.array([0.0, 0.0, -1.0])) -> GraspGroup:
+        """Grasps (world frame) approaching within the config's cone about approach_world."""
         t0 = time.perf_counter()
         cam = self.cfg.robot.camera
         cloud = cloud_from_rgbd(frame.rgb, frame.depth, frame.K, cam.min_range_m, cam.max_range_m)
@@ -98,9 +103,9 @@ class BinPerception:
         points = np.concatenate([points, walls.astype(points.dtype)])
         colors = np.concatenate([colors, np.full((len(walls), 3), 0.5, colors.dtype)])
         region = np.concatenate([region, np.zeros(len(walls), bool)])
-        down_cam = frame.base_T_cam[:3, :3].T @ np.array([0.0, 0.0, -1.0])
+        approach_cam = frame.base_T_cam[:3, :3].T @ approach_world
         t1 = time.perf_counter()
-        gg, vox = self.detector.get_grasp(points, colors, region_mask=region, approach=down_cam,
+        gg, vox = self.detector.get_grasp(points, colors, region_mask=region, approach=approach_cam,
                                           approach_thresh=np.radians(self.cfg.perception.approach_thresh_deg))
         timing = dict(self.detector.last_timing_ms)
         timing["cloud"] = timing.get("cloud", 0.0) + 1e3 * (t1 - t0)
@@ -165,25 +170,30 @@ class BinScene:
                     return k, T
         return None
 
-    def look(self, view: int) -> tuple[np.ndarray, GraspGroup]:
-        """Observe from `view`: the observing TCP pose and the grasps seen (world frame)."""
+    def look(self, view: int) -> tuple[np.ndarray, object]:
+        """Observe from `view`: the observing TCP pose and the frame."""
         w = self.world
         observe = observe_pose(w, view)
         w.teleport_hand(observe)
         w.set_fingers(self.cfg.robot.gripper.max_width_m)
         w.step(0.2)
-        return observe, self.perception.detect(w.camera.capture(int(w.data.time * 1e9)))
+        return observe, w.camera.capture(int(w.data.time * 1e9))
 
     def attempt(self, n: int) -> GraspAttempt | None:
-        """Look, grasp, lift, judge. None when neither view shows a grasp the hand can reach
-        (looking again from the bin's other side when the first view has none)."""
+        """Look, grasp, lift, judge. None when no view and no approach gives a grasp the
+        hand can reach: first straight down from this side of the bin, then from the other
+        side, then (for objects against a wall) approaches leaning 25 deg toward each wall,
+        which keep the hand off it."""
         w = self.world
-        for view in VIEWS:
-            observe, gg = self.look(view)
+        pick = None
+        for view, approach in LOOKS:
+            if view is not None:
+                observe, frame = self.look(view)
+            gg = self.perception.detect(frame, approach)
             pick = self.executable(gg) if len(gg) else None
             if pick is not None:
                 break
-        else:
+        if pick is None:
             return None
         k, goal = pick
         mu, held = self.judge_frame(gg, max(PRECISION_TOP, k + 1))
