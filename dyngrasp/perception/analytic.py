@@ -70,8 +70,8 @@ class AnalyticDetector:
                   approach: np.ndarray | None = None, approach_thresh: float | None = None,
                   region_mask: np.ndarray | None = None, collision_detection: bool = True,
                   max_grasps: int | None = -1) -> tuple[GraspGroup, np.ndarray]:
-        """Grasps (camera frame, best first, NMS'd) and, per grasp, the mean colour of the
-        points between its fingers.
+        """Grasps (camera frame, best first, NMS'd, centred and collision-checked) and, per
+        grasp, the mean colour of the 8 observed points nearest its centre.
 
         approach: preferred approach direction (camera frame); with approach_thresh (rad) only
         grasps within that cone are kept. region_mask: bool per point, grasp seeds only there.

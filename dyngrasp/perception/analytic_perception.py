@@ -15,7 +15,7 @@ from dyngrasp.perception.base import PerceptionResult
 from dyngrasp.perception.cloud import cloud_from_rgbd, crop, outside_boxes, voxel_downsample
 from dyngrasp.perception.frame import RGBDFrame
 
-FEATURE_DIM = 3 + 12   # mean colour between the fingers, then the pose (R row-major, t)
+FEATURE_DIM = 3 + 12   # mean colour of the points nearest the grasp centre, then the pose (R row-major, t)
 
 
 class AnalyticPerception:
