@@ -16,6 +16,7 @@ from dyngrasp.labels.object_labels import cache_dir
 MESH_SUFFIXES = (".obj", ".stl")
 # Held-out shapes come from their own seed stream, never drawn by training-data generation.
 HELD_OUT_STREAM = 7_000_003
+MIN_SIZE_M, MAX_SIZE_M = 0.01, 0.25   # an object must fit the 30 x 24 cm bin and be seen
 PROCEDURAL_KINDS = ("box", "cylinder", "capsule", "ellipsoid", "hull", "fish")
 
 
@@ -77,6 +78,12 @@ def load_objects(folder: Path, scale: float = 1.0) -> list[EvalObject]:
         if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
             raise DyngraspError(f"{path}: no triangles in this mesh")
         mesh.apply_scale(scale)
+        size = float(mesh.extents.max())
+        if not MIN_SIZE_M <= size <= MAX_SIZE_M:
+            raise DyngraspError(
+                f"{path}: {size:.4g} m across at --scale {scale:g}; objects must be "
+                f"{MIN_SIZE_M}-{MAX_SIZE_M} m to fit the bin and the gripper (wrong units? a mesh "
+                f"in mm needs --scale 0.001)")
         mesh.apply_translation(-(mesh.center_mass if mesh.is_watertight else mesh.centroid))
         out.append(EvalObject(path.stem, mesh))
     if not out:

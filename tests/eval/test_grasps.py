@@ -27,6 +27,8 @@ def test_mesh_folder_is_searched_recursively_and_scaled(tmp_path):
     objs = load_objects(tmp_path, scale=0.001)
     assert [o.name for o in objs] == ["box"]
     assert np.allclose(sorted(objs[0].mesh.extents), [0.03, 0.04, 0.05])
+    with pytest.raises(DyngraspError, match="--scale 0.001"):
+        load_objects(tmp_path)                       # 50 m across: the units are mm
     (tmp_path / "empty").mkdir()
     with pytest.raises(DyngraspError, match="no .obj or .stl"):
         load_objects(tmp_path / "empty")
