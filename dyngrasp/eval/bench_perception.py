@@ -8,14 +8,38 @@ from dyngrasp.config import CellConfig
 from dyngrasp.eval.reporting import progress
 
 
+class _FrameStats:
+    """Per-frame figures of a run, and their summary under the benchmark's JSON keys."""
+
+    def __init__(self):
+        self.totals, self.grasps, self.points, self.raw = [], [], [], []
+        self.stages: dict[str, list[float]] = {}
+
+    def add(self, total_ms: float, grasps: int, points: float, raw: float,
+            stages_ms: dict[str, float]) -> None:
+        self.totals.append(total_ms)
+        self.grasps.append(grasps)
+        self.points.append(points)
+        self.raw.append(raw)
+        for name, ms in stages_ms.items():
+            self.stages.setdefault(name, []).append(ms)
+
+    def summary(self) -> dict:
+        return {"total_ms_median": float(np.median(self.totals)),
+                "total_ms_p95": float(np.percentile(self.totals, 95)),
+                "stages_ms": {k: float(np.median(v)) for k, v in self.stages.items()},
+                "grasps_per_frame": float(np.mean(self.grasps)),
+                "points_per_frame": float(np.mean(self.points)),
+                "raw_points_per_frame": float(np.mean(self.raw))}
+
+
 def run_bin(cfg: CellConfig, detector: str = "analytic", frames: int = 30, seed: int = 0) -> dict:
     """Frames into bins of 6 held-out objects, from both observing views, each through the
     detector with the bin's calibrated walls (as `eval grasps` runs it)."""
     from dyngrasp.eval.grasps import BinScene
     from dyngrasp.eval.objects import procedural_objects
 
-    stages: dict[str, list[float]] = {}
-    totals, grasps, points, raw = [], [], [], []
+    stats = _FrameStats()
     scene = None
     for k in range(frames + 1):
         if k % 6 == 0:
@@ -28,18 +52,9 @@ def run_bin(cfg: CellConfig, detector: str = "analytic", frames: int = 30, seed:
         if k == 0:
             continue   # warm-up: first-call allocations are not the cost
         st = scene.perception.last_stats
-        totals.append(st["total_ms"])
-        grasps.append(len(gg))
-        points.append(st["points"])
-        raw.append(st["raw_points"])
-        for name, ms in st["stages_ms"].items():
-            stages.setdefault(name, []).append(ms)
+        stats.add(st["total_ms"], len(gg), st["points"], st["raw_points"], st["stages_ms"])
     scene.world.close()
-    return {"total_ms_median": float(np.median(totals)), "total_ms_p95": float(np.percentile(totals, 95)),
-            "stages_ms": {k: float(np.median(v)) for k, v in stages.items()},
-            "grasps_per_frame": float(np.mean(grasps)), "points_per_frame": float(np.mean(points)),
-            "raw_points_per_frame": float(np.mean(raw)), "frames": frames, "scene": "bin",
-            "detector": detector, "seed": seed}
+    return {**stats.summary(), "frames": frames, "scene": "bin", "detector": detector, "seed": seed}
 
 
 def run(cfg: CellConfig, detector: str = "analytic", frames: int = 60, seed: int = 0) -> dict:
@@ -55,32 +70,24 @@ def run(cfg: CellConfig, detector: str = "analytic", frames: int = 60, seed: int
     perception = AnalyticPerception(cfg.perception, cfg.robot.camera, RobotModel(cfg.robot).tcp_T_cam,
                                     seed=seed)
     steps = max(1, int(round(1.0 / (cfg.robot.camera.rate_hz * tank.dt_s))))
-    stages: dict[str, list[float]] = {}
-    totals, grasps, points, raw, post100 = [], [], [], [], []
+    stats, post100 = _FrameStats(), []
     post = PostProcessor(cfg.perception.gripper, cfg.perception.analytic.neighbours)
     rng = np.random.default_rng(seed)
     perception.detect(tank.capture())   # warm-up: first-call allocations are not the cost
     for k in range(frames):
         tank.step(steps)
         result = perception.detect(tank.capture())
-        totals.append(result.compute_s * 1e3)
-        grasps.append(len(result.grasps))
-        points.append(perception.last_stats["points"])
-        raw.append(perception.last_stats["raw_points"])
+        timing = {"cloud": perception.last_stats["cloud_ms"], **perception.detector.last_timing_ms}
+        stats.add(result.compute_s * 1e3, len(result.grasps), perception.last_stats["points"],
+                  perception.last_stats["raw_points"], timing)
         if len(result.grasps):
             # The paper's post-processing figure is for 100 grasps: time exactly 100 of them.
             hundred = result.grasps[rng.integers(len(result.grasps), size=100)]
             post.keep_mask(hundred, perception.last_cloud)
             post100.append(post.last_timing_ms)
-        timing = {"cloud": perception.last_stats["cloud_ms"], **perception.detector.last_timing_ms}
-        for name, ms in timing.items():
-            stages.setdefault(name, []).append(ms)
         if (k + 1) % 20 == 0:
-            progress(f"frame {k + 1}/{frames}: {np.median(totals):.1f} ms median so far")
+            progress(f"frame {k + 1}/{frames}: {np.median(stats.totals):.1f} ms median so far")
     tank.close()
-    return {"total_ms_median": float(np.median(totals)), "total_ms_p95": float(np.percentile(totals, 95)),
-            "stages_ms": {k: float(np.median(v)) for k, v in stages.items()},
-            "grasps_per_frame": float(np.mean(grasps)), "points_per_frame": float(np.mean(points)),
-            "raw_points_per_frame": float(np.mean(raw)),
+    return {**stats.summary(),
             "postprocess_100_ms_median": float(np.median(post100)) if post100 else None,
             "frames": frames, "scene": "tank", "detector": detector, "seed": seed}

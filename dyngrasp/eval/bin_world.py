@@ -45,6 +45,11 @@ def _gripper_parts() -> tuple[str, str, str]:
             "".join(ET.tostring(a, encoding="unicode") for a in acts))
 
 
+def _quat(R: np.ndarray) -> np.ndarray:
+    """MuJoCo's quaternion order (w, x, y, z) of a rotation matrix."""
+    return Rotation.from_matrix(R).as_quat(scalar_first=True)
+
+
 def _mesh_xml(name: str, mesh: trimesh.Trimesh) -> str:
     v = " ".join(f"{x:.6f}" for x in np.asarray(mesh.vertices).ravel())
     f = " ".join(str(i) for i in np.asarray(mesh.faces).ravel())
@@ -86,8 +91,7 @@ def build_bin_xml(cfg: CellConfig, objects: list[EvalObject], drops: list[np.nda
             rgba = "0.8 0.4 0.2 1" if i % 3 == 0 else ("0.3 0.5 0.8 1" if i % 3 == 1 else "0.8 0.75 0.3 1")
             geoms.append(f'<geom name="obj{i}_p{j}" type="mesh" mesh="obj{i}_p{j}" density="400" '
                          f'rgba="{rgba}" condim="4" friction="1 0.02 0.001"/>')
-        q = Rotation.from_matrix(pose[:3, :3]).as_quat(scalar_first=True)
-        p = pose[:3, 3]
+        q, p = _quat(pose[:3, :3]), pose[:3, 3]
         buoyancy = f' gravcomp="{IN_WATER_GRAVCOMP[i % 2]}"' if in_water else ""
         bodies.append(f'<body name="obj{i}" pos="{p[0]:.4f} {p[1]:.4f} {p[2]:.4f}" '
                       f'quat="{q[0]:.6f} {q[1]:.6f} {q[2]:.6f} {q[3]:.6f}"{buoyancy}>'
@@ -152,8 +156,6 @@ class BinWorld:
         for a in self._fingers:
             m.actuator_forcerange[a] = (-fr, fr)
         self._obj_bodies = [m.body(f"obj{i}").id for i in range(len(objects))]
-        self._obj_qadr = [m.jnt_qposadr[m.joint(f"obj{i}").id] for i in range(len(objects))]
-        self._obj_dadr = [m.jnt_dofadr[m.joint(f"obj{i}").id] for i in range(len(objects))]
         hand_bodies = {b for b in range(m.nbody) if m.body_rootid[b] == m.body("hand").id}
         self._hand_geoms = {g for g in range(m.ngeom) if m.geom_bodyid[g] in hand_bodies}
         self.removed = [False] * len(objects)
@@ -203,18 +205,21 @@ class BinWorld:
     def set_hand_target(self, world_T_tcp: np.ndarray) -> None:
         T = world_T_tcp @ np.linalg.inv(HAND_T_TCP)
         self.data.mocap_pos[self._hand_mocap] = T[:3, 3]
-        self.data.mocap_quat[self._hand_mocap] = Rotation.from_matrix(T[:3, :3]).as_quat(scalar_first=True)
+        self.data.mocap_quat[self._hand_mocap] = _quat(T[:3, :3])
+
+    def _set_free_body(self, joint: str, world_T_body: np.ndarray) -> None:
+        """A free body at a pose, at rest."""
+        j = self.model.joint(joint).id
+        a, v = self.model.jnt_qposadr[j], self.model.jnt_dofadr[j]
+        self.data.qpos[a:a + 3] = world_T_body[:3, 3]
+        self.data.qpos[a + 3:a + 7] = _quat(world_T_body[:3, :3])
+        self.data.qvel[v:v + 6] = 0.0
+        mujoco.mj_forward(self.model, self.data)
 
     def teleport_hand(self, world_T_tcp: np.ndarray) -> None:
         """Put hand and target at a pose at once (between attempts, nothing in hand)."""
         self.set_hand_target(world_T_tcp)
-        T = world_T_tcp @ np.linalg.inv(HAND_T_TCP)
-        adr = self.model.jnt_qposadr[self.model.joint("hand").id]
-        self.data.qpos[adr:adr + 3] = T[:3, 3]
-        self.data.qpos[adr + 3:adr + 7] = Rotation.from_matrix(T[:3, :3]).as_quat(scalar_first=True)
-        dadr = self.model.jnt_dofadr[self.model.joint("hand").id]
-        self.data.qvel[dadr:dadr + 6] = 0.0
-        mujoco.mj_forward(self.model, self.data)
+        self._set_free_body("hand", world_T_tcp @ np.linalg.inv(HAND_T_TCP))
 
     def step(self, seconds: float) -> None:
         for _ in range(max(1, int(round(seconds / self.model.opt.timestep)))):
@@ -231,11 +236,20 @@ class BinWorld:
 
     def place(self, i: int, world_T_obj: np.ndarray) -> None:
         """Put object i at a pose, at rest."""
-        a, v = self._obj_qadr[i], self._obj_dadr[i]
-        self.data.qpos[a:a + 3] = world_T_obj[:3, 3]
-        self.data.qpos[a + 3:a + 7] = Rotation.from_matrix(world_T_obj[:3, :3]).as_quat(scalar_first=True)
-        self.data.qvel[v:v + 6] = 0.0
-        mujoco.mj_forward(self.model, self.data)
+        self._set_free_body(f"obj{i}", world_T_obj)
+
+    def close_and_lift(self, world_T_tcp: np.ndarray, closing_s: float, lift_m: float) -> None:
+        """With the TCP at world_T_tcp: close the fingers from their opening over closing_s,
+        let the grip settle, lift straight up by lift_m and hold."""
+        opened = self.finger_opening()
+        for s in np.linspace(1, 0, max(2, int(closing_s / 0.01))):
+            self.set_fingers(s * opened)
+            self.step(0.01)
+        self.step(0.3)
+        lifted = world_T_tcp.copy()
+        lifted[2, 3] += lift_m
+        self.move_tcp(world_T_tcp, lifted, 0.8)
+        self.step(0.4)
 
     def hand_clear_of_bin(self, world_T_tcp: np.ndarray, margin_m: float = 0.005) -> bool:
         """Whether the hand's boxes (housing, camera), placed with the TCP at world_T_tcp,
@@ -262,15 +276,12 @@ class BinWorld:
     def remove(self, i: int) -> None:
         """Take a picked object out of the scene: far away, weightless, touching nothing."""
         self.removed[i] = True
-        m, d = self.model, self.data
+        m = self.model
         geoms = np.flatnonzero(m.geom_bodyid == self._obj_bodies[i])
         m.geom_contype[geoms] = 0
         m.geom_conaffinity[geoms] = 0
         m.body_gravcomp[self._obj_bodies[i]] = 1.0
-        a = self._obj_qadr[i]
-        d.qpos[a:a + 3] = FAR_AWAY + (0.3 * i, 0, 0)
-        d.qvel[self._obj_dadr[i]:self._obj_dadr[i] + 6] = 0.0
-        mujoco.mj_forward(m, d)
+        self._set_free_body(f"obj{i}", make_T(self.object_pose(i)[:3, :3], FAR_AWAY + (0.3 * i, 0, 0)))
 
     def close(self) -> None:
         self.camera.close()

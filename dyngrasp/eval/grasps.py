@@ -18,7 +18,7 @@ import numpy as np
 from tqdm import tqdm
 
 from dyngrasp.config import CellConfig
-from dyngrasp.eval.bin_world import BIN_SIZE_XY, BinWorld, environment_points
+from dyngrasp.eval.bin_world import BIN_SIZE_XY, HAND_T_TCP, BinWorld, environment_points
 from dyngrasp.eval.objects import EvalObject, load_objects, procedural_objects
 from dyngrasp.exceptions import DyngraspError
 from dyngrasp.geometry import make_T
@@ -119,7 +119,7 @@ class BinPerception:
 def observe_pose(world: BinWorld, view: int = 0, range_m: float = 0.35) -> np.ndarray:
     """TCP pose pointing down whose camera axis meets the bin centre range_m away; view 1
     looks from the other side (the hand turned half a turn about the vertical)."""
-    tcp_T_cam = np.linalg.inv(make_T(t=(0, 0, 0.14))) @ world.hand_T_cam
+    tcp_T_cam = np.linalg.inv(HAND_T_TCP) @ world.hand_T_cam
     R = DOWN_R if view == 0 else np.diag([-1.0, -1.0, 1.0]) @ DOWN_R
     target = np.array([0.0, 0.0, 0.02])
     p = target - R @ (tcp_T_cam[:3, 3] + range_m * tcp_T_cam[:3, 2])
@@ -208,16 +208,7 @@ class BinScene:
         w.set_fingers(min(float(gg.widths[k]) + OPEN_MARGIN_M, self.cfg.robot.gripper.max_width_m))
         w.move_tcp(observe, pre, 0.6)
         w.move_tcp(pre, goal, 0.6)
-        close_s = self.cfg.robot.gripper.closing_time_s
-        opened = w.finger_opening()
-        for s in np.linspace(1, 0, max(2, int(close_s / 0.01))):
-            w.set_fingers(s * opened)
-            w.step(0.01)
-        w.step(0.3)
-        lifted = goal.copy()
-        lifted[2, 3] += LIFT_M
-        w.move_tcp(goal, lifted, 0.8)
-        w.step(0.4)
+        w.close_and_lift(goal, self.cfg.robot.gripper.closing_time_s, LIFT_M)
         raised = [i for i, z0 in before.items() if w.object_pose(i)[2, 3] - z0 > 0.6 * LIFT_M]
         # Held: still touching the hand after the hold (wedged between a pad and the housing
         # counts; it came out). Two objects out at once is a success for neither.

@@ -101,6 +101,9 @@ class GraspJudge:
         self.gripper = gripper or GripperGeometryConfig()
         self.neighbours, self.min_points = neighbours, min_points
         self._trees = [cKDTree(o.model) for o in objects]
+        # What object i's grasps must not touch: every other object and the environment.
+        self._obstacles = [np.concatenate([o.model for j, o in enumerate(objects) if j != i]
+                                          + [self.environment]) for i in range(len(objects))]
 
     def judge(self, gg: GraspGroup) -> tuple[np.ndarray, np.ndarray]:
         """(G,) force-closure mu (inf: nothing between the pads, too wide, or a collision)
@@ -116,9 +119,7 @@ class GraspJudge:
             dist, i = min(near) if near else (np.inf, -1)
             if dist > reach:
                 continue
-            obstacles = np.concatenate([o.model for j, o in enumerate(self.objects) if j != i]
-                                       + [self.environment])
-            m, _, _ = run_kernel(self.objects[i].model, self.objects[i].model_normals, obstacles,
+            m, _, _ = run_kernel(self.objects[i].model, self.objects[i].model_normals, self._obstacles[i],
                                  t[None], R[None], np.array([d], float), self.neighbours,
                                  self.gripper, self.min_points)
             mu[gi] = float(m[0, 0, 0])

@@ -60,14 +60,7 @@ def _pick(world, tcp_xyz):
     world.teleport_hand(above)
     world.set_fingers(0.085)
     world.move_tcp(above, goal, 0.6)
-    for s in np.linspace(1, 0, 30):
-        world.set_fingers(s * 0.085)
-        world.step(0.01)
-    world.step(0.3)
-    lifted = goal.copy()
-    lifted[2, 3] += 0.15
-    world.move_tcp(goal, lifted, 0.8)
-    world.step(0.3)
+    world.close_and_lift(goal, 0.3, 0.15)
 
 
 def test_the_bin_world_lifts_a_box_held_between_the_pads_and_not_one_missed():
