@@ -27,7 +27,7 @@ from dyngrasp.geometry import grasp_rotations
 from dyngrasp.labels.kernel import label_grasps
 from dyngrasp.labels.views import fibonacci_views
 
-LABEL_VERSION = 1
+LABEL_VERSION = 2
 
 # Even sampling returns fewer points than asked for by design (it drops ones too close) and
 # says so at WARNING on every call.
@@ -50,6 +50,7 @@ class ObjectLabels:
     depths: np.ndarray    # (D,)
     scores: np.ndarray    # (N, V, A, D) in {0} U [0.1, 1.0]
     widths: np.ndarray    # (N, V, A, D) m
+    shifts: np.ndarray    # (N, V, A, D) m along the closing axis: where the pads' middle is
     stable: np.ndarray    # (N, V, A) in [0, 1]; 0 = the gripper plane through the centre of mass
     center_of_mass: np.ndarray  # (3,)
 
@@ -70,6 +71,7 @@ class ObjectLabels:
                             views=self.views, depths=self.depths,
                             scores=np.round(self.scores * 10).astype(np.uint8),
                             widths=np.round(self.widths * 2000).astype(np.uint16),
+                            shifts=np.round(self.shifts * 2000).astype(np.int16),
                             stable=np.round(self.stable * 255).astype(np.uint8),
                             center_of_mass=self.center_of_mass)
 
@@ -80,6 +82,7 @@ class ObjectLabels:
                 raise ValueError(f"{path}: label version {int(z['version'])}, expected {LABEL_VERSION}")
             return cls(z["points"], z["normals"], z["views"], z["depths"],
                        z["scores"].astype(np.float32) / 10, z["widths"].astype(np.float32) / 2000,
+                       z["shifts"].astype(np.float32) / 2000,
                        z["stable"].astype(np.float32) / 255, z["center_of_mass"])
 
 
@@ -202,11 +205,12 @@ class ObjectLabeler:
         views = fibonacci_views(cfg.views)
         R = grasp_rotations(-views, cfg.angles)                       # (V, A, 3, 3)
         depths = np.asarray(cfg.depths_m, dtype=np.float64)
-        mu, width, _ = run_kernel(model, model_normals, None, points, R, depths, cfg.neighbours,
-                                  self.gripper, cfg.min_points)
+        mu, width, shift = run_kernel(model, model_normals, None, points, R, depths, cfg.neighbours,
+                                      self.gripper, cfg.min_points)
         shape = (len(points), cfg.views, cfg.angles, len(depths))
         scores = friction_scores(mu, cfg.friction_grid).reshape(shape)
         widths = np.where(scores > 0, width.reshape(shape), 0.0).astype(np.float32)
+        shifts = np.where(scores > 0, shift.reshape(shape), 0.0).astype(np.float32)
         cog = center_of_mass(mesh)
         # The gripper plane contains x and y through the grasp point; its normal is z.
         dist = np.abs(np.einsum("vaj,nj->nva", R[..., 2], cog - points))
@@ -219,4 +223,4 @@ class ObjectLabeler:
                   flush=True)
         return ObjectLabels(points.astype(np.float32), normals.astype(np.float32),
                             views.astype(np.float32), depths.astype(np.float32), scores, widths,
-                            stable, cog)
+                            shifts, stable, cog)

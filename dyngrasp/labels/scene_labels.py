@@ -13,8 +13,8 @@ from scipy.spatial import cKDTree
 
 from dyngrasp.config import GripperGeometryConfig, LabelConfig
 from dyngrasp.grasp import GraspGroup
-from dyngrasp.labels.object_labels import (ObjectLabels, contact_model, friction_scores, reach_m,
-                                           run_kernel)
+from dyngrasp.labels.collision import scene_collisions
+from dyngrasp.labels.object_labels import ObjectLabels, contact_model, reach_m, run_kernel
 
 
 @dataclass(frozen=True)
@@ -63,13 +63,13 @@ class SceneLabeler:
             obstacles = np.concatenate([o.model for j, o in enumerate(objects) if j != i]
                                        + [np.asarray(environment, float).reshape(-1, 3)])
             rot = np.einsum("ij,vajk->vaik", R, lab.rotations())
-            mu, width, _ = run_kernel(obj.model, obj.model_normals, obstacles, pts, rot,
-                                      lab.depths.astype(np.float64), self.cfg.neighbours,
-                                      self.gripper, self.cfg.min_points)
-            scores = friction_scores(mu, self.cfg.friction_grid).reshape(lab.scores.shape)
             # The object's own labels stay the reference: the scene can only remove grasps.
-            scores = np.where(lab.scores > 0, scores, 0.0).astype(np.float32)
-            widths = np.where(scores > 0, width.reshape(scores.shape), 0.0).astype(np.float32)
+            flat = (len(pts), -1, len(lab.depths))
+            hit = scene_collisions(obstacles, pts, rot, lab.depths, lab.scores.reshape(flat) > 0,
+                                   lab.widths.reshape(flat), lab.shifts.reshape(flat),
+                                   self.gripper, self.cfg.neighbours).reshape(lab.scores.shape)
+            scores = np.where(hit, 0.0, lab.scores).astype(np.float32)
+            widths = np.where(scores > 0, lab.widths, 0.0).astype(np.float32)
             graspness = (scores > 0).reshape(len(pts), -1).mean(axis=1)
             out.append(SceneObjectLabels(pts, scores, widths, lab.stable, graspness))
         return out

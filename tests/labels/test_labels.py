@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from dyngrasp.config import LabelConfig
+from dyngrasp.config import GripperGeometryConfig, LabelConfig
 from dyngrasp.exceptions import PerceptionInputError
 from dyngrasp.grasp import GraspGroup
 from dyngrasp.labels.object_labels import ObjectLabeler, friction_scores
@@ -120,3 +120,28 @@ def test_scene_labels_lose_the_grasps_a_wall_blocks(tmp_path):
     assert np.all(scene.scores <= alone.scores + 1e-6)
     near, gness = point_labels(np.array([[0.0, 0.0, 0.05], [0.3, 0.0, 0.0]]), [scene])
     assert near.tolist() == [True, False] and gness[1] == 0.0
+
+
+def test_scene_collision_pass_matches_relabelling_with_obstacles(tmp_path):
+    """The fast pass (stored width and centering, boxes only) removes the grasps the full
+    kernel run with the obstacles removes."""
+    from dyngrasp.geometry import make_T
+    from dyngrasp.labels.object_labels import run_kernel
+    from dyngrasp.labels.scene_labels import SceneLabeler
+
+    box = trimesh.creation.box((0.03, 0.05, 0.05))
+    cfg = LabelConfig(points=40, views=60, angles=6)
+    alone = ObjectLabeler(cfg, cache=tmp_path).label(box)
+    obj = SceneObject.place(box, make_T(t=(0.0, 0.0, 0.025)), 0.003)
+    rng = np.random.default_rng(0)
+    clutter = rng.uniform([-0.06, -0.06, 0.0], [0.06, 0.06, 0.07], size=(400, 3))
+    clutter = clutter[np.abs(clutter).max(axis=1) > 0.03]   # none inside the box
+    [fast] = SceneLabeler(cfg).label([obj], [alone], clutter)
+    R = alone.rotations()
+    mu, _, _ = run_kernel(obj.model, obj.model_normals, clutter, fast.points, R, alone.depths,
+                          cfg.neighbours, GripperGeometryConfig(), cfg.min_points)
+    slow = friction_scores(mu, cfg.friction_grid).reshape(alone.scores.shape)
+    slow = np.where(alone.scores > 0, slow, 0.0)
+    removed = fast.scores == 0
+    assert (removed != (slow == 0)).mean() < 0.01
+    assert (alone.scores > 0).sum() > (fast.scores > 0).sum()
