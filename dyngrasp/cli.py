@@ -51,6 +51,42 @@ def _bench_labels(args: argparse.Namespace) -> int:
     return 0
 
 
+def _data_generate(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from dyngrasp.config import DataConfig
+    from dyngrasp.data.generate import default_data_dir, generate
+    from dyngrasp.eval.reporting import emit
+
+    data = load_config(args.data_config, DataConfig)
+    overrides = {k: v for k, v in (("scenes", args.scenes), ("pool_objects", args.pool),
+                                   ("views_per_scene", args.views), ("seed", args.seed),
+                                   ("label_points", args.label_points)) if v is not None}
+    data = data.model_copy(update=overrides)
+    DataConfig.model_validate(data.model_dump())   # the overrides are checked like the file
+    out = Path(args.out) if args.out else default_data_dir()
+    manifest = generate(load_config(args.config), data, out, progress=True)
+    result = {k: manifest[k] for k in ("scenes", "frames", "points", "size_mb", "label_s", "total_s")}
+    emit({**result, "out": str(out)}, args.json, "dyngrasp data generate")
+    return 0
+
+
+def _train_geometry(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from dyngrasp.config import GeometryTrainConfig
+    from dyngrasp.eval.reporting import emit
+    from dyngrasp.learned.train import train
+
+    cfg = load_config(args.config, GeometryTrainConfig)
+    overrides = {k: v for k, v in (("data", args.data), ("out", args.out), ("steps", args.steps))
+                 if v is not None}
+    cfg = GeometryTrainConfig.model_validate({**cfg.model_dump(), **overrides})
+    metrics = train(cfg, progress=True, export=Path(args.export) if args.export else None)
+    emit(metrics, args.json, "dyngrasp train geometry")
+    return 0
+
+
 def _bench_service(args: argparse.Namespace) -> int:
     from dyngrasp.eval import bench_service
     from dyngrasp.eval.reporting import emit
@@ -252,7 +288,7 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="example:\n  dyngrasp bench perception --detector analytic --json",
         formatter_class=argparse.RawDescriptionHelpFormatter)
     perc.add_argument("--config", help="cell config YAML")
-    perc.add_argument("--detector", choices=["analytic"], default="analytic")
+    perc.add_argument("--detector", choices=["analytic", "learned"], default="analytic")
     perc.add_argument("--frames", type=int, default=60)
     perc.add_argument("--scene", choices=["tank", "bin"], default="tank",
                       help="tank: the wrist view over 8 fish; bin: bins of held-out objects")
@@ -283,6 +319,38 @@ def build_parser() -> argparse.ArgumentParser:
     svc.add_argument("--seed", type=int, default=0)
     svc.add_argument("--json", action="store_true", help="print one JSON object last")
     svc.set_defaults(func=_bench_service)
+
+    data = sub.add_parser("data", help="synthetic training data")
+    data_sub = data.add_subparsers(dest="data", required=True)
+    gen = data_sub.add_parser(
+        "generate", help="bin scenes of training shapes: wrist views, clouds and grasp labels",
+        epilog="example:\n  dyngrasp data generate --scenes 60 --out ~/data/geometry --json",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    gen.add_argument("--config", help="cell config YAML (camera, noise, gripper, labels)")
+    gen.add_argument("--data-config", help="DataConfig YAML (defaults: the documented recipe)")
+    gen.add_argument("--out", help="output folder (default: $DYNGRASP_CACHE/data/geometry)")
+    gen.add_argument("--scenes", type=int)
+    gen.add_argument("--pool", type=int, help="training shapes in the pool")
+    gen.add_argument("--views", type=int, help="views per scene (in adjacent pairs)")
+    gen.add_argument("--label-points", type=int, help="labelled surface points per shape")
+    gen.add_argument("--seed", type=int)
+    gen.add_argument("--json", action="store_true", help="print one JSON object last")
+    gen.set_defaults(func=_data_generate)
+
+    tr = sub.add_parser("train", help="train the learned modules (by hand, not in CI)")
+    tr_sub = tr.add_subparsers(dest="train", required=True)
+    geo = tr_sub.add_parser(
+        "geometry", help="the geometry module on `data generate` output; resumes from OUT/last.pt",
+        epilog="example:\n  dyngrasp train geometry --config configs/geometry_cpu.yaml "
+               "--export weights/geometry_v1.pt",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    geo.add_argument("--config", required=True, help="GeometryTrainConfig YAML (the recipe)")
+    geo.add_argument("--data", help="data folder (overrides the recipe's)")
+    geo.add_argument("--out", help="run folder (overrides the recipe's)")
+    geo.add_argument("--steps", type=int)
+    geo.add_argument("--export", help="write the inference weights here when done")
+    geo.add_argument("--json", action="store_true", help="print one JSON object last")
+    geo.set_defaults(func=_train_geometry)
 
     docs = sub.add_parser("docs", help="generated documentation")
     docs_sub = docs.add_subparsers(dest="docs", required=True)
@@ -360,7 +428,7 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--seed", type=int, default=0, help="episode k uses seed + k")
     demo.add_argument("--fish", type=int, default=3, help="fish in the tank")
     demo.add_argument("--time-limit", type=float, default=60.0, help="simulated seconds per episode")
-    demo.add_argument("--perception", choices=["oracle", "analytic"], default=None)
+    demo.add_argument("--perception", choices=["oracle", "analytic", "learned"], default=None)
     demo.add_argument("--tracker", choices=["nearest", "association"], default=None)
     demo.add_argument("--predictor", choices=["momentum", "kalman"], default=None)
     demo.add_argument("--no-realtime", action="store_true", help="run the sim as fast as it can")
@@ -383,7 +451,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     perceive = node("perceive", "the perception node: newest wrist frame in, grasps out",
                     "dyngrasp perceive --perception analytic")
-    perceive.add_argument("--perception", choices=["oracle", "analytic"], default=None)
+    perceive.add_argument("--perception", choices=["oracle", "analytic", "learned"], default=None)
     perceive.set_defaults(func=_perceive)
 
     control = node("control", "the controller daemon: Algorithm 1 and the servo loop",

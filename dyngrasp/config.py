@@ -268,6 +268,40 @@ class AnalyticDetectorConfig(_Section):
     outlier_min_neighbours: int = Field(4, ge=1, le=100)
 
 
+class LearnedDetectorConfig(_Section):
+    """The learned geometry module (GSNet-shaped) at inference."""
+
+    weights: str = Field("weights/geometry_v1.pt", description=(
+        "Checkpoint; a relative path is looked up from the working folder, then the repository."))
+    seeds: int = Field(1024, ge=1, le=8192, description="Graspable points sampled (paper: M = 1024).")
+    objectness_thresh: float = Field(0.5, ge=0, le=1)
+    graspness_thresh: float = Field(0.1, ge=0, le=1, description="Of the network's graspness (0..1).")
+    min_score: float = Field(0.05, ge=0, le=1, description="Grasps scoring less are dropped.")
+    top_k: int = Field(100, ge=1, le=1000, description="Grasps kept after NMS (paper: top 100).")
+    threads: int = Field(2, ge=1, le=64, description="torch CPU threads.")
+
+
+class GeometryTrainConfig(_Section):
+    """`dyngrasp train geometry`: the recipe (configs/geometry_cpu.yaml is the default)."""
+
+    data: str = Field(..., description="A `dyngrasp data generate` folder.")
+    out: str = Field("runs/geometry", description="Checkpoints and metrics.jsonl go here.")
+    steps: int = Field(12000, ge=1, le=10_000_000)
+    lr: float = Field(1e-3, gt=0, le=1, description="Adam; poly decay to 0 (GSNet: power 0.9).")
+    poly_power: float = Field(0.9, ge=0, le=5)
+    seeds: int = Field(256, ge=8, le=4096, description="Graspable seeds per frame in training.")
+    explore_view_p: float = Field(0.3, ge=0, le=1, description=(
+        "Chance a seed's grasp head trains at a label-sampled view, not its predicted best."))
+    rotate_deg: float = Field(180.0, ge=0, le=180, description="Cloud turned about the camera axis.")
+    color_jitter: float = Field(0.1, ge=0, le=1)
+    point_jitter_m: float = Field(0.001, ge=0, le=0.01)
+    validation_frames: int = Field(24, ge=0, le=10000, description="Held back from training.")
+    checkpoint_every: int = Field(500, ge=1)
+    log_every: int = Field(50, ge=1)
+    threads: int = Field(2, ge=1, le=64)
+    seed: int = 0
+
+
 class LabelConfig(_Section):
     """Analytic grasp labels of a mesh (GraspNet's recipe): points x views x angles x depths."""
 
@@ -281,6 +315,21 @@ class LabelConfig(_Section):
     model_spacing_m: float = Field(0.003, gt=0, le=0.02, description="Contact model: surface samples this far apart.")
     neighbours: int = Field(512, ge=16, le=4096, description="Model points looked at around a label point.")
     min_points: int = Field(4, ge=1, description="Model points needed between the fingers.")
+
+
+class DataConfig(_Section):
+    """Synthetic training data for the learned geometry module (`dyngrasp data generate`)."""
+
+    pool_objects: int = Field(48, ge=1, le=2000, description="Training shapes, labelled once each.")
+    scenes: int = Field(60, ge=1, le=100000)
+    objects_per_scene: int = Field(8, ge=1, le=20)
+    views_per_scene: int = Field(8, ge=2, le=64, description="Wrist-camera views, in adjacent pairs.")
+    in_water_fraction: float = Field(0.25, ge=0, le=1, description="Scenes whose bin holds water.")
+    label_points: int = Field(256, ge=16, le=20000, description="Labelled surface points per shape.")
+    range_m: tuple[PositiveFloat, PositiveFloat] = (0.25, 0.45)
+    tilt_max_deg: float = Field(30.0, ge=0, le=60, description="Camera axis off straight down.")
+    pair_step_m: float = Field(0.02, ge=0, le=0.2, description="Camera move between a pair's views.")
+    seed: int = 0
 
 
 class BoxConfig(_Section):
@@ -319,6 +368,7 @@ class PerceptionConfig(_Section):
         "Boxes in the TCP frame whose points are the robot itself."))
     gripper: GripperGeometryConfig = GripperGeometryConfig()
     analytic: AnalyticDetectorConfig = AnalyticDetectorConfig()
+    learned: LearnedDetectorConfig = LearnedDetectorConfig()
     labels: LabelConfig = LabelConfig()
 
 

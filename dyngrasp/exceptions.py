@@ -23,3 +23,8 @@ class PerceptionInputError(DyngraspError):
 
 class MessageError(DyngraspError):
     """A wire message is malformed, truncated, of another version or not finite; it is dropped."""
+
+
+class CheckpointError(DyngraspError):
+    """Network weights are missing, truncated, of another version or another network; the
+    message names the file and the version expected."""

@@ -12,12 +12,13 @@ class _FrameStats:
     """Per-frame figures of a run, and their summary under the benchmark's JSON keys."""
 
     def __init__(self):
-        self.totals, self.grasps, self.points, self.raw = [], [], [], []
+        self.totals, self.grasps, self.points, self.raw, self.candidates = [], [], [], [], []
         self.stages: dict[str, list[float]] = {}
 
     def add(self, total_ms: float, grasps: int, points: float, raw: float,
-            stages_ms: dict[str, float]) -> None:
+            stages_ms: dict[str, float], candidates: int) -> None:
         self.totals.append(total_ms)
+        self.candidates.append(candidates)
         self.grasps.append(grasps)
         self.points.append(points)
         self.raw.append(raw)
@@ -29,6 +30,7 @@ class _FrameStats:
                 "total_ms_p95": float(np.percentile(self.totals, 95)),
                 "stages_ms": {k: float(np.median(v)) for k, v in self.stages.items()},
                 "grasps_per_frame": float(np.mean(self.grasps)),
+                "grasps_before_nms_per_frame": float(np.mean(self.candidates)),
                 "points_per_frame": float(np.mean(self.points)),
                 "raw_points_per_frame": float(np.mean(self.raw))}
 
@@ -52,23 +54,22 @@ def run_bin(cfg: CellConfig, detector: str = "analytic", frames: int = 30, seed:
         if k == 0:
             continue   # warm-up: first-call allocations are not the cost
         st = scene.perception.last_stats
-        stats.add(st["total_ms"], len(gg), st["points"], st["raw_points"], st["stages_ms"])
+        stats.add(st["total_ms"], len(gg), st["points"], st["raw_points"], st["stages_ms"],
+                  scene.perception.detector.detector.last_candidates)
     scene.world.close()
     return {**stats.summary(), "frames": frames, "scene": "bin", "detector": detector, "seed": seed}
 
 
 def run(cfg: CellConfig, detector: str = "analytic", frames: int = 60, seed: int = 0) -> dict:
     """Frames from the ready pose over 8 swimming fish (30 Hz), each through the detector."""
-    from dyngrasp.perception.analytic_perception import AnalyticPerception
+    from dyngrasp.perception.frame_perception import FramePerception
     from dyngrasp.perception.postprocess import PostProcessor
     from robots.model import RobotModel
     from sim_fish.tank import FishTank
 
-    if detector != "analytic":
-        raise NotImplementedError(f"detector {detector!r} arrives with the learned geometry module")
     tank = FishTank(cfg, seed=seed)
-    perception = AnalyticPerception(cfg.perception, cfg.robot.camera, RobotModel(cfg.robot).tcp_T_cam,
-                                    seed=seed)
+    perception = FramePerception(cfg.perception, cfg.robot.camera, RobotModel(cfg.robot).tcp_T_cam,
+                                 seed=seed, detector=detector)
     steps = max(1, int(round(1.0 / (cfg.robot.camera.rate_hz * tank.dt_s))))
     stats, post100 = _FrameStats(), []
     post = PostProcessor(cfg.perception.gripper, cfg.perception.analytic.neighbours)
@@ -79,7 +80,7 @@ def run(cfg: CellConfig, detector: str = "analytic", frames: int = 60, seed: int
         result = perception.detect(tank.capture())
         timing = {"cloud": perception.last_stats["cloud_ms"], **perception.detector.last_timing_ms}
         stats.add(result.compute_s * 1e3, len(result.grasps), perception.last_stats["points"],
-                  perception.last_stats["raw_points"], timing)
+                  perception.last_stats["raw_points"], timing, perception.detector.last_candidates)
         if len(result.grasps):
             # The paper's post-processing figure is for 100 grasps: time exactly 100 of them.
             hundred = result.grasps[rng.integers(len(result.grasps), size=100)]

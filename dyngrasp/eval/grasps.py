@@ -25,10 +25,9 @@ from dyngrasp.geometry import make_T
 from dyngrasp.grasp import GraspGroup
 from dyngrasp.labels.scene_labels import GraspJudge, SceneObject, precision_at_k
 from dyngrasp.perception.cloud import cloud_from_rgbd, lims_mask
-from dyngrasp.perception.detector import GraspDetector
+from dyngrasp.perception.detector import DETECTORS, GraspDetector
 from robots.gripper import base_T_tcp_from_grasp
 
-DETECTORS = ("analytic",)
 # TCP pointing straight down, closing along world y.
 DOWN_R = np.array([[-1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, -1.0]])
 LIFT_M = 0.15
@@ -84,16 +83,15 @@ class BinPerception:
         m = SEED_MARGIN_M
         self.seed_lims_world = (-sx / 2 + m, sx / 2 - m, -sy / 2 + m, sy / 2 - m, 0.008, 0.20)
 
-    def detect(self, frame, approach_world: np.ndarray = np.array([0.0, 0.0, -1.0])) -> GraspGroup:
-        """Grasps (world frame) approaching within the config's cone about approach_world."""
-        t0 = time.perf_counter()
+    def prepare(self, frame) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Camera-frame points, colours and seed region of a frame: the bin crop plus the
+        calibrated bin walls (never seeds). Empty arrays when nothing is in the bin."""
         cam = self.cfg.robot.camera
         cloud = cloud_from_rgbd(frame.rgb, frame.depth, frame.K, cam.min_range_m, cam.max_range_m)
         keep = lims_mask(cloud.points, self.lims_world, frame.base_T_cam)
         points, colors = cloud.points[keep], cloud.colors[keep]
-        self.last_stats = {"raw_points": float(len(points))}
         if len(points) == 0:
-            return GraspGroup()
+            return points, colors, np.zeros(0, bool)
         # Seeds inside the bin only: the walls' top edges are antipodal too, but fixed.
         region = lims_mask(points, self.seed_lims_world, frame.base_T_cam)
         # The cell knows its bin (calibrated, like the tank): its walls join the collision
@@ -103,6 +101,15 @@ class BinPerception:
         points = np.concatenate([points, walls.astype(points.dtype)])
         colors = np.concatenate([colors, np.full((len(walls), 3), 0.5, colors.dtype)])
         region = np.concatenate([region, np.zeros(len(walls), bool)])
+        return points, colors, region
+
+    def detect(self, frame, approach_world: np.ndarray = np.array([0.0, 0.0, -1.0])) -> GraspGroup:
+        """Grasps (world frame) approaching within the config's cone about approach_world."""
+        t0 = time.perf_counter()
+        points, colors, region = self.prepare(frame)
+        self.last_stats = {"raw_points": float(max(len(points) - len(self.bin_points), 0))}
+        if not region.any():
+            return GraspGroup()
         approach_cam = frame.base_T_cam[:3, :3].T @ approach_world
         t1 = time.perf_counter()
         gg, vox = self.detector.get_grasp(points, colors, region_mask=region, approach=approach_cam,
@@ -264,8 +271,7 @@ def run_grasps(cfg: CellConfig, objects: str = "procedural", scenes: int = 5, se
                report_dir: Path | None = None) -> dict:
     """Evaluate `detector` on `scenes` seeded bins; the result holds the issue's JSON keys."""
     if detector not in DETECTORS:
-        raise DyngraspError(f"--detector {detector!r}: one of {DETECTORS} "
-                            "(the learned module arrives with 'Grasp perception II')")
+        raise DyngraspError(f"--detector {detector!r}: one of {DETECTORS}")
     if scenes < 1 or per_scene < 1:
         raise DyngraspError("--scenes and --objects-per-scene must be at least 1")
     t0 = time.perf_counter()

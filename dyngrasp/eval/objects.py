@@ -18,6 +18,9 @@ MESH_SUFFIXES = (".obj", ".stl")
 HELD_OUT_STREAM = 7_000_003
 MIN_SIZE_M, MAX_SIZE_M = 0.01, 0.25   # an object must fit the 30 x 24 cm bin and be seen
 PROCEDURAL_KINDS = ("box", "cylinder", "capsule", "ellipsoid", "hull", "fish")
+# Training data also meets thin plates and rounded boxes (superquadrics), from its own stream.
+TRAINING_STREAM = 5_000_011
+TRAINING_KINDS = (*PROCEDURAL_KINDS, "plate", "superquadric")
 
 
 @dataclass(frozen=True)
@@ -48,11 +51,19 @@ def procedural_object(kind: str, rng: np.random.Generator) -> trimesh.Trimesh:
         mesh.apply_scale((u(0.015, 0.04), u(0.015, 0.03), u(0.015, 0.03)))
     elif kind == "hull":
         mesh = _random_hull(rng)
+    elif kind == "plate":
+        mesh = trimesh.creation.box((u(0.04, 0.09), u(0.03, 0.06), u(0.004, 0.01)))
+    elif kind == "superquadric":
+        # |x|^(2/e) + ... = 1 through the sphere's vertices; its hull keeps it convex for MuJoCo.
+        v = trimesh.creation.icosphere(3, 1.0).vertices
+        e = u(0.3, 1.0)
+        v = np.sign(v) * np.abs(v) ** e * (u(0.015, 0.035), u(0.012, 0.03), u(0.012, 0.03))
+        mesh = trimesh.convex.convex_hull(v)
     elif kind == "fish":
         mesh = trimesh.creation.icosphere(2, 1.0)
         mesh.apply_scale((u(0.04, 0.06), u(0.011, 0.016), u(0.018, 0.025)))
     else:
-        raise DyngraspError(f"unknown procedural kind {kind!r}; one of {PROCEDURAL_KINDS}")
+        raise DyngraspError(f"unknown procedural kind {kind!r}; one of {TRAINING_KINDS}")
     mesh.apply_translation(-mesh.center_mass)
     return mesh
 
@@ -65,6 +76,14 @@ def procedural_objects(count: int, seed: int) -> list[EvalObject]:
         kind = PROCEDURAL_KINDS[int(rng.integers(len(PROCEDURAL_KINDS)))]
         out.append(EvalObject(f"{kind}{i}", procedural_object(kind, rng)))
     return out
+
+
+def training_objects(count: int, seed: int) -> list[EvalObject]:
+    """`count` training shapes (never the held-out ones: a different seed stream)."""
+    rng = np.random.default_rng([TRAINING_STREAM, seed])
+    return [EvalObject(f"{k}{i}", procedural_object(k, rng))
+            for i, k in enumerate(TRAINING_KINDS[int(rng.integers(len(TRAINING_KINDS)))]
+                                  for _ in range(count))]
 
 
 def load_objects(folder: Path, scale: float = 1.0) -> list[EvalObject]:

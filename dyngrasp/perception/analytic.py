@@ -64,6 +64,7 @@ class AnalyticDetector:
         self.gripper = gripper or GripperGeometryConfig()
         self.rng = np.random.default_rng(seed)
         self.last_timing_ms: dict[str, float] = {}
+        self.last_candidates = 0   # grasps found before NMS, last call
         self.postprocess = PostProcessor(self.gripper, self.cfg.neighbours)
 
     def get_grasp(self, points: np.ndarray, colors: np.ndarray | None = None,
@@ -87,7 +88,7 @@ class AnalyticDetector:
             raise PerceptionInputError(
                 f"region_mask must be one bool per point ({len(points)}), got {np.shape(region_mask)}")
         colors = np.zeros_like(points) if colors is None else np.asarray(colors, np.float64)
-        self.last_timing_ms = {}
+        self.last_timing_ms, self.last_candidates = {}, 0
         if len(points) < self.cfg.min_points:
             return GraspGroup(), np.zeros((0, 3))
         cfg, g = self.cfg, self.gripper
@@ -128,6 +129,7 @@ class AnalyticDetector:
             pref = np.asarray(approach, float) / np.linalg.norm(approach)
             ok &= (R[:, :, :, 0] @ pref >= np.cos(approach_thresh))[:, :, None]
         own, rot, dep = np.nonzero(ok)
+        self.last_candidates = len(own)
         t2 = time.perf_counter()
         self.last_timing_ms = {"normals_clusters": 1e3 * (t1 - t0), "candidates": 1e3 * (t2 - t1),
                                "nms": 0.0, "collision_centering": 0.0}

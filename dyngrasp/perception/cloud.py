@@ -108,6 +108,17 @@ def voxel_downsample(cloud: PointCloud, voxel_m: float = 0.005) -> PointCloud:
     return PointCloud(pts.astype(np.float32), cols.astype(np.float32), dict(cloud.dropped))
 
 
+def voxel_indices(points: np.ndarray, voxel_m: float) -> np.ndarray:
+    """Index of one point (the first) in each occupied voxel, ascending."""
+    if len(points) == 0:
+        return np.zeros(0, np.int64)
+    cells = np.floor(np.asarray(points) / voxel_m).astype(np.int64)
+    cells -= cells.min(axis=0)
+    span = cells.max(axis=0) + 1
+    keys = (cells[:, 0] * span[1] + cells[:, 1]) * span[2] + cells[:, 2]
+    return np.sort(np.unique(keys, return_index=True)[1])
+
+
 def outside_boxes(points: np.ndarray, box_T_points: np.ndarray, boxes) -> np.ndarray:
     """Mask of the points lying in none of the boxes; `box_T_points` takes the points into the
     boxes' frame (each box has min_xyz, max_xyz)."""

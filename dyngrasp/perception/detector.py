@@ -24,15 +24,27 @@ from dyngrasp.perception.analytic import AnalyticDetector
 from dyngrasp.perception.cloud import PointCloud, crop, lims_mask, sparse_outliers, voxel_downsample
 
 
+DETECTORS = ("analytic", "learned")
+
+
+def make_detector(cfg: PerceptionConfig, name: str, seed: int = 0):
+    """The camera-frame detector called `name`: analytic (no training) or learned (the
+    trained geometry module, `cfg.learned.weights`)."""
+    if name == "analytic":
+        return AnalyticDetector(cfg.analytic, cfg.gripper, seed=seed)
+    if name == "learned":
+        from dyngrasp.learned.detector import LearnedDetector  # noqa: PLC0415 - torch is heavy
+
+        return LearnedDetector(cfg.learned, cfg.gripper, seed=seed)
+    raise PerceptionInputError(f"detector {name!r}: one of {DETECTORS}")
+
+
 class GraspDetector:
-    """Dense 7-DoF grasps from a single-view cloud. `analytic` until the learned module lands."""
+    """Dense 7-DoF grasps from a single-view cloud, with the `analytic` or `learned` detector."""
 
     def __init__(self, cfg: PerceptionConfig | None = None, detector: str = "analytic", seed: int = 0):
         self.cfg = cfg or PerceptionConfig()
-        if detector != "analytic":
-            raise NotImplementedError(
-                f"detector {detector!r} arrives with the learned geometry module; use 'analytic'")
-        self.detector = AnalyticDetector(self.cfg.analytic, self.cfg.gripper, seed=seed)
+        self.detector = make_detector(self.cfg, detector, seed)
         self.last_timing_ms: dict[str, float] = {}   # per stage, of the last call
 
     def get_grasp(self, points: np.ndarray, colors: np.ndarray | None = None, lims=None,
@@ -41,15 +53,26 @@ class GraspDetector:
                   collision_detection: bool = True) -> tuple[GraspGroup, PointCloud]:
         """(grasps, the voxelised cloud they were found on). dense=True keeps every grasp NMS
         leaves instead of the top 100; approach_thresh (rad) needs approach."""
+        if approach_thresh is not None and approach is None:
+            raise PerceptionInputError("approach_thresh needs an approach direction")
+        t0 = time.perf_counter()
+        cloud, region = self.prepare(points, colors, lims, region_mask)
+        cloud_ms = 1e3 * (time.perf_counter() - t0)
+        gg, _ = self.detector.get_grasp(cloud.points, cloud.colors, approach, approach_thresh,
+                                        region, collision_detection, None if dense else -1)
+        self.last_timing_ms = {"cloud": cloud_ms, **self.detector.last_timing_ms}
+        return gg, cloud
+
+    def prepare(self, points: np.ndarray, colors: np.ndarray | None = None, lims=None,
+                region_mask: np.ndarray | None = None) -> tuple[PointCloud, np.ndarray | None]:
+        """The cloud a detector sees: finite points, cropped to lims, voxelised, flying pixels
+        dropped; and region_mask carried along (None stays None)."""
         points = np.asarray(points, dtype=np.float32)
         if points.ndim != 2 or points.shape[1] != 3 or len(points) == 0:
             raise PerceptionInputError(f"points must be a non-empty (N, 3) array, got {points.shape}")
         colors = np.zeros_like(points) if colors is None else np.asarray(colors, np.float32)
         if colors.shape != points.shape:
             raise PerceptionInputError(f"colors must match points {points.shape}, got {colors.shape}")
-        if approach_thresh is not None and approach is None:
-            raise PerceptionInputError("approach_thresh needs an approach direction")
-        t0 = time.perf_counter()
         keep = np.isfinite(points).all(axis=1)
         if region_mask is not None:
             region_mask = np.asarray(region_mask, dtype=bool)
@@ -65,7 +88,7 @@ class GraspDetector:
         if region is not None:
             # Voxels mix points, so steer seeds with the region of each voxel's nearest point.
             vox = voxel_downsample(cloud, self.cfg.voxel_m)
-            region = region[cKDTree(cloud.points).query(vox.points)[1]]
+            region = region[cKDTree(cloud.points).query(vox.points)[1]] if len(vox) else region[:0]
             cloud = vox
         else:
             cloud = voxel_downsample(cloud, self.cfg.voxel_m)
@@ -73,9 +96,4 @@ class GraspDetector:
         keep = ~sparse_outliers(cloud.points, a.outlier_radius_m, a.outlier_min_neighbours)
         cloud = cloud.select(keep)
         cloud.dropped["outliers"] = int((~keep).sum())
-        region = None if region is None else region[keep]
-        cloud_ms = 1e3 * (time.perf_counter() - t0)
-        gg, _ = self.detector.get_grasp(cloud.points, cloud.colors, approach, approach_thresh,
-                                        region, collision_detection, None if dense else -1)
-        self.last_timing_ms = {"cloud": cloud_ms, **self.detector.last_timing_ms}
-        return gg, cloud
+        return cloud, None if region is None else region[keep]

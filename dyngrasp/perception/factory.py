@@ -13,12 +13,8 @@ def make_perception(cfg: CellConfig, truth, seed: int = 0):
         from dyngrasp.perception.oracle import OraclePerception
 
         return OraclePerception(truth, cfg.sim.tank.water_z, cfg.robot.camera.min_range_m)
-    if name == "analytic":
-        from dyngrasp.perception.analytic_perception import AnalyticPerception
-        from robots.model import RobotModel
+    from dyngrasp.perception.frame_perception import FramePerception
+    from robots.model import RobotModel
 
-        return AnalyticPerception(cfg.perception, cfg.robot.camera, RobotModel(cfg.robot).tcp_T_cam,
-                                  seed=seed)
-    raise NotImplementedError(
-        f"perception {name!r} arrives with the learned geometry module; use --perception "
-        "analytic or oracle")
+    return FramePerception(cfg.perception, cfg.robot.camera, RobotModel(cfg.robot).tcp_T_cam,
+                           seed=seed, detector=name)

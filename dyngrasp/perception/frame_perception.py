@@ -1,4 +1,5 @@
-"""`analytic` perception: RGB-D frame -> cloud -> workspace crop -> voxels -> analytic grasps.
+"""`analytic` and `learned` perception: RGB-D frame -> cloud -> workspace crop -> voxels ->
+the detector's grasps.
 
 Sees only what a robot sees: the frame, its intrinsics and the camera pose at capture.
 """
@@ -10,25 +11,25 @@ import time
 import numpy as np
 
 from dyngrasp.config import CameraConfig, PerceptionConfig
-from dyngrasp.perception.analytic import AnalyticDetector
 from dyngrasp.perception.base import PerceptionResult
 from dyngrasp.perception.cloud import cloud_from_rgbd, crop, outside_boxes, voxel_downsample
+from dyngrasp.perception.detector import make_detector
 from dyngrasp.perception.frame import RGBDFrame
 
-FEATURE_DIM = 3 + 12   # mean colour of the points nearest the grasp centre, then the pose (R row-major, t)
+POSE_DIM = 12   # the pose (R row-major, t) closes every grasp's feature row
 
 
-class AnalyticPerception:
-    """Grasps on whatever lies in the workspace, approaching within a cone about straight down."""
-
-    name = "analytic"
+class FramePerception:
+    """Grasps on whatever lies in the workspace, approaching within a cone about straight down.
+    Features per grasp: the detector's (analytic: the mean colour near the grasp; learned: the
+    seed feature), then the pose."""
 
     def __init__(self, cfg: PerceptionConfig, camera: CameraConfig, tcp_T_cam: np.ndarray,
-                 seed: int = 0):
+                 seed: int = 0, detector: str = "analytic"):
         """tcp_T_cam: the camera's fixed mount on the gripper (`RobotModel.tcp_T_cam`)."""
-        self.cfg, self.camera = cfg, camera
+        self.cfg, self.camera, self.name = cfg, camera, detector
         self.tcp_T_cam = np.asarray(tcp_T_cam, dtype=float)
-        self.detector = AnalyticDetector(cfg.analytic, cfg.gripper, seed=seed)
+        self.detector = make_detector(cfg, detector, seed)
         self.last_stats: dict[str, float] = {}
         self.last_cloud = np.zeros((0, 3))   # the voxelised camera-frame cloud of the last frame
 
@@ -45,11 +46,11 @@ class AnalyticPerception:
         self.last_cloud = cloud.points
         t1 = time.perf_counter()
         down_cam = frame.base_T_cam[:3, :3].T @ np.array([0.0, 0.0, -1.0])
-        grasps, colours = self.detector.get_grasp(
+        grasps, feats = self.detector.get_grasp(
             cloud.points, cloud.colors, approach=down_cam,
             approach_thresh=np.radians(self.cfg.approach_thresh_deg))
-        features = np.column_stack([colours, grasps.grasp_group_array[:, 4:16]]) if len(grasps) \
-            else np.zeros((0, FEATURE_DIM))
+        features = np.column_stack([feats, grasps.grasp_group_array[:, 4:16]]) if len(grasps) \
+            else np.zeros((0, feats.shape[1] + POSE_DIM))
         t2 = time.perf_counter()
         self.last_stats = {"cloud_ms": 1e3 * (t1 - t0), "detection_ms": 1e3 * (t2 - t1),
                            "points": float(len(cloud)), "raw_points": float(raw_points)}

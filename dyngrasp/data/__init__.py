@@ -1,0 +1,1 @@
+"""Synthetic training data for the learned modules."""

@@ -1,0 +1,209 @@
+"""`dyngrasp data generate`: synthetic single-view training data for the learned geometry module.
+
+Layout of the output folder (all numpy .npz, float16/uint8 where the precision allows):
+
+    manifest.json          the DataConfig, counts, size and time (replay: same config, same data)
+    pool/<k>.npz           object k's analytic labels in its own frame (`ObjectLabels`)
+    scenes/<s>.npz         one bin scene: which pool objects, their poses, per object the label
+                           grasps the scene's other objects and bin block (bit-packed), and its
+                           views: each view's voxelised camera-frame cloud exactly as the
+                           detector sees it, per point the object (-1: none), nearest label
+                           point and graspness, and per object the map from the camera's
+                           (view, angle) templates to the object's own (`view_maps`).
+
+Objects come from `training_objects` (never the held-out stream). Views come in adjacent
+pairs (the second a small step from the first) for the temporal association module.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial import cKDTree
+from scipy.spatial.transform import Rotation
+from tqdm import tqdm
+
+from dyngrasp.config import CellConfig, DataConfig, LabelConfig
+from dyngrasp.eval.bin_world import HAND_T_TCP, BinWorld, environment_points
+from dyngrasp.eval.grasps import BinPerception
+from dyngrasp.eval.objects import training_objects
+from dyngrasp.geometry import grasp_rotations, make_T
+from dyngrasp.labels.object_labels import ObjectLabeler, ObjectLabels, cache_dir
+from dyngrasp.labels.scene_labels import SceneLabeler, SceneObject
+from dyngrasp.labels.views import fibonacci_views
+
+DATA_VERSION = 1
+OBJECT_RADIUS_M = 0.008   # an observed point this near an object's surface belongs to it
+
+
+def default_data_dir() -> Path:
+    """$DYNGRASP_CACHE/data/geometry, else ~/.cache/dyngrasp/data/geometry (outside the repo)."""
+    return cache_dir().parent / "data" / "geometry"
+
+
+def label_config(cfg: CellConfig, data: DataConfig) -> LabelConfig:
+    return cfg.perception.labels.model_copy(update={"points": data.label_points})
+
+
+def view_maps(cam_R_obj: np.ndarray, own: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For each camera-frame template grasp (view m, angle n): the object's label (view, angle)
+    nearest to it, (V, A) each; own: the labels' (V, A, 3, 3) rotations (object frame). Views
+    are matched by approach, then angles by closing axis up to sign (a parallel grasp turned
+    half a turn is the same grasp)."""
+    V, A = own.shape[:2]
+    templates = grasp_rotations(-fibonacci_views(V), A)              # camera frame
+    q = np.einsum("ji,vajk->vaik", cam_R_obj, templates)              # in the object frame
+    vi = np.argmax(q[:, 0, :, 0] @ own[:, 0, :, 0].T, axis=1)        # (V,)
+    ai = np.argmax(np.abs(np.einsum("vai,vbi->vab", q[:, :, :, 1], own[vi][:, :, :, 1])), axis=2)
+    return np.broadcast_to(vi[:, None], (V, A)).astype(np.int16), ai.astype(np.uint8)
+
+
+def random_camera(rng: np.random.Generator, data: DataConfig) -> np.ndarray:
+    """world_T_cam looking down into the bin: axis within tilt_max of vertical, any roll."""
+    tilt = np.radians(data.tilt_max_deg) * np.sqrt(rng.uniform())
+    azim = rng.uniform(0, 2 * np.pi)
+    axis = np.array([np.sin(tilt) * np.cos(azim), np.sin(tilt) * np.sin(azim), -np.cos(tilt)])
+    target = rng.uniform([-0.08, -0.06, 0.0], [0.08, 0.06, 0.04])
+    x = np.cross(axis, [0.0, 0.0, 1.0])
+    x /= np.linalg.norm(x)
+    roll = Rotation.from_rotvec(axis * rng.uniform(0, 2 * np.pi)).as_matrix()
+    x = roll @ x
+    R = np.column_stack([x, np.cross(axis, x), axis])
+    return make_T(R, target - rng.uniform(*data.range_m) * axis)
+
+
+def nudge(world_T_cam: np.ndarray, rng: np.random.Generator, step_m: float) -> np.ndarray:
+    """The adjacent view of a pair: moved step_m and turned ~3 deg."""
+    turn = Rotation.from_rotvec(rng.normal(0, np.radians(3), 3)).as_matrix()
+    d = rng.normal(size=3)
+    return make_T(turn @ world_T_cam[:3, :3], world_T_cam[:3, 3] + step_m * d / np.linalg.norm(d))
+
+
+class SceneGenerator:
+    """Builds one scene file at a time from a labelled object pool."""
+
+    def __init__(self, cfg: CellConfig, data: DataConfig, out: Path, progress: bool = True):
+        self.cfg, self.data, self.out = cfg, data, Path(out)
+        self.pool = training_objects(data.pool_objects, data.seed)
+        self.labeler = ObjectLabeler(label_config(cfg, data), cfg.perception.gripper)
+        self.labels: list[ObjectLabels] = []
+        self.environment = environment_points(0.006)
+        self.perception = BinPerception(cfg, "analytic", data.seed)
+        self.progress = progress
+
+    def label_pool(self) -> None:
+        (self.out / "pool").mkdir(parents=True, exist_ok=True)
+        for k, obj in enumerate(tqdm(self.pool, desc="labelling objects", disable=not self.progress)):
+            lab = self.labeler.label(obj.mesh, seed=k)
+            lab.save(self.out / "pool" / f"{k}.npz")
+            self.labels.append(lab)
+
+    def scene(self, s: int) -> Path:
+        d = self.data
+        rng = np.random.default_rng([d.seed, s])
+        ids = rng.choice(len(self.pool), size=min(d.objects_per_scene, len(self.pool)), replace=False)
+        in_water = bool(rng.uniform() < d.in_water_fraction)
+        world = BinWorld(self.cfg, [self.pool[i] for i in ids], rng, in_water)
+        try:
+            world.teleport_hand(make_T(np.diag([-1.0, 1.0, -1.0]), (0.0, 0.0, 0.6)))
+            world.step(2.0)
+            inside = world.in_bin()
+            poses = np.stack([world.object_pose(i) for i in range(len(ids))])
+            placed = [SceneObject.place(self.pool[ids[i]].mesh, poses[i], 0.003) for i in inside]
+            labs = [self.labels[ids[i]] for i in inside]
+            scene_labs = SceneLabeler(self.labeler.cfg, self.cfg.perception.gripper).label(
+                placed, labs, self.environment)
+            arrays: dict[str, np.ndarray] = {
+                "version": np.array(DATA_VERSION), "pool_ids": ids[inside].astype(np.int16),
+                "world_T_obj": poses[inside].astype(np.float32), "in_water": np.array(in_water)}
+            for j, (lab, sl) in enumerate(zip(labs, scene_labs)):
+                blocked = (lab.scores > 0) & (sl.scores == 0)
+                arrays[f"blocked{j}"] = np.packbits(blocked.reshape(len(lab.points), -1), axis=1)
+            frames = self._views(world, placed, labs, scene_labs, poses[inside], rng)
+            arrays.update(frames)
+        finally:
+            world.close()
+        path = self.out / "scenes" / f"{s}.npz"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        np.savez_compressed(path, **arrays)
+        return path
+
+    def _views(self, world: BinWorld, placed, labs, scene_labs, poses, rng) -> dict[str, np.ndarray]:
+        d = self.data
+        tcp_T_cam = np.linalg.inv(HAND_T_TCP) @ world.hand_T_cam
+        models = np.concatenate([p.model for p in placed]) if placed else np.zeros((1, 3))
+        owner = np.concatenate([np.full(len(p.model), j) for j, p in enumerate(placed)]) \
+            if placed else np.array([-1])
+        model_tree = cKDTree(models)
+        label_trees = [cKDTree(sl.points) for sl in scene_labs]
+        out: dict[str, list] = {k: [] for k in ("points", "colors", "region", "obj", "label",
+                                                "graspness", "cam_T_world", "vmap", "amap", "count")}
+        cams = []
+        for _ in range(d.views_per_scene // 2):
+            first = random_camera(rng, d)
+            cams += [first, nudge(first, rng, d.pair_step_m)]
+        for world_T_cam in cams:
+            world.teleport_hand(world_T_cam @ np.linalg.inv(tcp_T_cam))
+            frame = world.camera.capture(int(world.data.time * 1e9))
+            pts, cols, region = self.perception.prepare(frame)
+            if not region.any():
+                continue
+            cloud, region = self.perception.detector.prepare(pts, cols, None, region)
+            cam_T_world = np.linalg.inv(frame.base_T_cam)
+            pw = cloud.points.astype(np.float64) @ frame.base_T_cam[:3, :3].T + frame.base_T_cam[:3, 3]
+            dist, near = model_tree.query(pw, distance_upper_bound=OBJECT_RADIUS_M)
+            obj = np.where(np.isfinite(dist), owner[np.minimum(near, len(owner) - 1)], -1)
+            label = np.zeros(len(pw), np.int16)
+            gness = np.zeros(len(pw), np.float32)
+            for j, tree in enumerate(label_trees):
+                m = obj == j
+                if m.any():
+                    label[m] = tree.query(pw[m])[1]
+                    gness[m] = scene_labs[j].graspness[label[m]]
+            maps = [view_maps(cam_T_world[:3, :3] @ pose[:3, :3], lab.rotations())
+                    for pose, lab in zip(poses, labs)]
+            V, A = labs[0].scores.shape[1:3] if labs else (1, 1)
+            out["points"].append(cloud.points.astype(np.float16))
+            out["colors"].append(np.round(cloud.colors * 255).astype(np.uint8))
+            out["region"].append(region)
+            out["obj"].append(obj.astype(np.int8))
+            out["label"].append(label)
+            out["graspness"].append(gness.astype(np.float16))
+            out["cam_T_world"].append(cam_T_world.astype(np.float32))
+            out["vmap"].append(np.stack([m[0] for m in maps]) if maps else np.zeros((0, V, A), np.int16))
+            out["amap"].append(np.stack([m[1] for m in maps]) if maps else np.zeros((0, V, A), np.uint8))
+            out["count"].append(len(pw))
+        if not out["count"]:
+            return {"count": np.zeros(0, np.int64)}
+        per_point = ("points", "colors", "region", "obj", "label", "graspness")
+        arrays = {k: np.concatenate(out[k]) for k in per_point}
+        arrays.update(cam_T_world=np.stack(out["cam_T_world"]), vmap=np.stack(out["vmap"]),
+                      amap=np.stack(out["amap"]), count=np.array(out["count"], np.int64))
+        return arrays
+
+
+def generate(cfg: CellConfig, data: DataConfig, out: Path, progress: bool = True) -> dict:
+    """Writes the dataset under `out`; returns the manifest."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    gen = SceneGenerator(cfg, data, out, progress)
+    gen.label_pool()
+    t1 = time.perf_counter()
+    frames = points = 0
+    for s in tqdm(range(data.scenes), desc="scenes", disable=not progress):
+        with np.load(gen.scene(s)) as z:
+            frames += len(z["count"])
+            points += int(z["count"].sum())
+    size = sum(p.stat().st_size for p in out.rglob("*.npz"))
+    manifest = {"version": DATA_VERSION, "data": data.model_dump(mode="json"),
+                "labels": label_config(cfg, data).model_dump(mode="json"),
+                "gripper": cfg.perception.gripper.model_dump(mode="json"),
+                "scenes": data.scenes, "frames": frames, "points": points,
+                "pool_objects": [o.name for o in gen.pool], "size_mb": size / 1e6,
+                "label_s": t1 - t0, "total_s": time.perf_counter() - t0}
+    (out / "manifest.json").write_text(json.dumps(manifest, indent=2))
+    return manifest

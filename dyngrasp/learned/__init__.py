@@ -1,0 +1,1 @@
+"""The learned geometry module (GSNet-shaped, CPU-real-time): network, training, detector."""

@@ -1,0 +1,57 @@
+"""Saving and loading GeometryNet weights, with errors that name the file and the version."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import torch
+
+from dyngrasp.exceptions import CheckpointError
+from dyngrasp.learned.network import GeometryNet, NetworkShape
+
+FORMAT = "dyngrasp-geometry"
+VERSION = 1
+REPO_ROOT = Path(__file__).resolve().parents[2]
+
+
+def resolve(path: str | Path) -> Path:
+    """A relative path from the working folder, else from the repository root."""
+    p = Path(path)
+    if p.is_absolute() or p.exists():
+        return p
+    return REPO_ROOT / p
+
+
+def save_weights(path: Path, net: GeometryNet, meta: dict | None = None) -> None:
+    """The inference weights alone (float32), with the network's shape and `meta`."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    torch.save({"format": FORMAT, "version": VERSION, "shape": net.shape.to_dict(),
+                "state_dict": net.state_dict(), "meta": meta or {}}, tmp)
+    tmp.replace(path)
+
+
+def load_weights(path: str | Path) -> tuple[GeometryNet, dict]:
+    """(network in eval mode, its meta). Raises CheckpointError on a missing, truncated,
+    foreign or mismatched file."""
+    p = resolve(path)
+    if not p.exists():
+        raise CheckpointError(f"{p}: no such checkpoint (expected {FORMAT} version {VERSION}; "
+                              "train one with `dyngrasp train geometry`)")
+    try:
+        ck = torch.load(p, map_location="cpu", weights_only=True)
+    except Exception as e:   # torch raises several types for a cut or foreign file
+        raise CheckpointError(f"{p}: not a readable checkpoint ({type(e).__name__}: {e}); "
+                              f"expected {FORMAT} version {VERSION}") from e
+    if not isinstance(ck, dict) or ck.get("format") != FORMAT:
+        raise CheckpointError(f"{p}: not a {FORMAT} checkpoint")
+    if ck.get("version") != VERSION:
+        raise CheckpointError(f"{p}: {FORMAT} version {ck.get('version')}, this dyngrasp reads "
+                              f"version {VERSION}")
+    try:
+        net = GeometryNet(NetworkShape(**ck["shape"]))
+        net.load_state_dict(ck["state_dict"])
+    except (TypeError, KeyError, RuntimeError) as e:
+        raise CheckpointError(f"{p}: weights do not match the network ({e})") from e
+    return net.eval(), dict(ck.get("meta", {}))

@@ -1,0 +1,135 @@
+"""The learned detector: GeometryNet's dense grasps from one single-view cloud, decoded into a
+GraspGroup and passed through the paper's post-processing. Camera frame in and out, like the
+AnyGrasp SDK's `get_grasp`; the same call shape as `AnalyticDetector`."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import torch
+from scipy.spatial import cKDTree
+
+from dyngrasp.config import GripperGeometryConfig, LearnedDetectorConfig
+from dyngrasp.exceptions import PerceptionInputError
+from dyngrasp.geometry import grasp_rotations
+from dyngrasp.grasp import GraspGroup
+from dyngrasp.learned.checkpoint import load_weights
+from dyngrasp.learned.network import GeometryNet
+from dyngrasp.learned.pipeline import encode, grasp_head, templates
+from dyngrasp.learned.raster import VirtualCamera
+from dyngrasp.learned.sampling import farthest_points
+from dyngrasp.perception.postprocess import PostProcessor
+
+MIN_POINTS = 16
+
+
+def decode(scores: np.ndarray, widths: np.ndarray, stable: np.ndarray, approaches: np.ndarray,
+           origins: np.ndarray, depths: np.ndarray, height: float, max_width: float,
+           min_score: float) -> tuple[GraspGroup, np.ndarray]:
+    """One grasp per seed, its best (angle, depth) by score x (1 - stable) (the paper's
+    inference score); scores (M, A, D), widths (M, A, D), stable (M, A) in [0, 1],
+    approaches and origins (M, 3). Returns the grasps (unsorted) and the seeds they came from."""
+    M, A, D = scores.shape
+    final = np.clip(scores, 0, 1) * (1 - np.clip(stable, 0, 1))[:, :, None]
+    best = final.reshape(M, -1).argmax(axis=1)
+    a, d = best // D, best % D
+    m = np.arange(M)
+    s = final[m, a, d]
+    keep = s > min_score
+    R = grasp_rotations(approaches, A)[m, a]
+    rows = np.column_stack([s, np.clip(widths[m, a, d], 0, max_width), np.full(M, height),
+                            depths[d], R.reshape(M, 9), origins, np.full(M, -1.0)])
+    return GraspGroup(rows[keep]), np.flatnonzero(keep)
+
+
+class LearnedDetector:
+    """`get_grasp` on a camera-frame cloud with the trained network."""
+
+    def __init__(self, cfg: LearnedDetectorConfig | None = None,
+                 gripper: GripperGeometryConfig | None = None, seed: int = 0,
+                 net: GeometryNet | None = None):
+        self.cfg = cfg or LearnedDetectorConfig()
+        self.gripper = gripper or GripperGeometryConfig()
+        if net is None:
+            net, self.meta = load_weights(self.cfg.weights)
+        else:
+            self.meta = {}
+        self.net = net.eval()
+        self.depths = np.asarray(self.meta.get("depths_m", (0.005, 0.01, 0.02, 0.03, 0.04)), float)
+        if len(self.depths) != self.net.shape.depths:
+            raise PerceptionInputError(f"{self.cfg.weights}: {len(self.depths)} depths in its card, "
+                                       f"{self.net.shape.depths} in the network")
+        self.templates = templates(self.net.shape.views)
+        self.camera = VirtualCamera()
+        self.rng = np.random.default_rng(seed)
+        self.postprocess = PostProcessor(self.gripper, 1024)
+        self.last_timing_ms: dict[str, float] = {}
+        self.last_candidates = 0   # grasps decoded before NMS, last call
+        torch.set_num_threads(self.cfg.threads)
+
+    def get_grasp(self, points: np.ndarray, colors: np.ndarray | None = None,
+                  approach: np.ndarray | None = None, approach_thresh: float | None = None,
+                  region_mask: np.ndarray | None = None, collision_detection: bool = True,
+                  max_grasps: int | None = -1) -> tuple[GraspGroup, np.ndarray]:
+        """Grasps (camera frame, best first, NMS'd, centred, collision-checked) and each one's
+        seed feature (for association). Arguments as `AnalyticDetector.get_grasp`: the
+        approach cone limits the views a seed may pick."""
+        points = np.asarray(points, dtype=np.float32)
+        if points.ndim != 2 or points.shape[1] != 3:
+            raise PerceptionInputError(f"points must be (N, 3), got {points.shape}")
+        if not np.isfinite(points).all():
+            raise PerceptionInputError("points contain NaN or inf; drop invalid depth first")
+        if len(points) and points[:, 2].min() <= 0:
+            raise PerceptionInputError("points must lie in front of the camera (z > 0, camera frame)")
+        if region_mask is not None and np.shape(region_mask) != (len(points),):
+            raise PerceptionInputError(
+                f"region_mask must be one bool per point ({len(points)}), got {np.shape(region_mask)}")
+        colors = np.zeros_like(points) if colors is None else np.asarray(colors, np.float32)
+        cfg = self.cfg
+        F = self.net.shape.point_features
+        self.last_timing_ms, self.last_candidates = {}, 0
+        if len(points) < MIN_POINTS:
+            return GraspGroup(), np.zeros((0, F))
+        t0 = time.perf_counter()
+        with torch.no_grad():
+            enc = encode(self.net, self.camera, points, colors)
+            obj = torch.softmax(enc.objectness, 1)[:, 1].numpy()
+            gness = enc.graspness.numpy()
+            ok = (obj > cfg.objectness_thresh) & (gness > cfg.graspness_thresh)
+            if region_mask is not None:
+                ok &= np.asarray(region_mask, bool)
+            cand = np.flatnonzero(ok)
+            t1 = time.perf_counter()
+            self.last_timing_ms = {"network": 1e3 * (t1 - t0), "views_grasps": 0.0, "nms": 0.0,
+                                   "collision_centering": 0.0}
+            if len(cand) == 0:
+                return GraspGroup(), np.zeros((0, F))
+            seeds = cand[farthest_points(points[cand], cfg.seeds, self.rng)]
+            seed_feats = enc.feats[torch.from_numpy(seeds)]
+            views = self.net.views(seed_feats).numpy()
+            if approach is not None and approach_thresh is not None:
+                pref = np.asarray(approach, float) / np.linalg.norm(approach)
+                inside = -self.templates @ pref >= np.cos(approach_thresh)
+                if not inside.any():
+                    return GraspGroup(), np.zeros((0, F))
+                views[:, ~inside] = -np.inf
+            approaches = -self.templates[views.argmax(axis=1)]
+            scores, widths, stable, _ = grasp_head(self.net, enc, seeds, approaches)
+        gg, which = decode(scores.numpy(), widths.numpy(), torch.sigmoid(stable).numpy(), approaches,
+                           points[seeds].astype(float), self.depths, self.gripper.height_m,
+                           self.gripper.max_width_m, cfg.min_score)
+        feats = seed_feats.numpy()[which]
+        self.last_candidates = len(gg)
+        t2 = time.perf_counter()
+        self.last_timing_ms["views_grasps"] = 1e3 * (t2 - t1)
+        order = np.argsort(-gg.scores, kind="stable")
+        gg, feats = gg[order], feats[order]
+        keep = gg.nms_indices(max_keep=cfg.top_k if max_grasps == -1 else max_grasps)
+        gg, feats = gg[keep], feats[keep]
+        t3 = time.perf_counter()
+        self.last_timing_ms["nms"] = 1e3 * (t3 - t2)
+        ok, gg = self.postprocess.keep_mask(gg, points.astype(np.float64),
+                                            cKDTree(points), collision_detection)
+        self.last_timing_ms["collision_centering"] = 1e3 * (time.perf_counter() - t3)
+        return gg[ok], feats[ok]

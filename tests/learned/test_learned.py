@@ -1,0 +1,167 @@
+"""The learned geometry module: data, network, decoding, checkpoints, training, detector."""
+
+import numpy as np
+import pytest
+import torch
+
+from dyngrasp.config import CellConfig, DataConfig, GeometryTrainConfig, LearnedDetectorConfig
+from dyngrasp.exceptions import CheckpointError, PerceptionInputError
+from dyngrasp.geometry import grasp_rotations
+from dyngrasp.learned.checkpoint import load_weights, save_weights
+from dyngrasp.learned.detector import LearnedDetector, decode
+from dyngrasp.learned.network import GeometryNet, NetworkShape
+from dyngrasp.learned.pipeline import encode, grasp_head
+from dyngrasp.learned.raster import VirtualCamera
+from tests.perception.synthetic import fish_cloud
+
+
+@pytest.fixture(scope="module")
+def tiny_data(tmp_path_factory):
+    from dyngrasp.data.generate import generate
+
+    out = tmp_path_factory.mktemp("data")
+    cache = tmp_path_factory.mktemp("cache")
+    mp = pytest.MonkeyPatch()
+    mp.setenv("DYNGRASP_CACHE", str(cache))
+    manifest = generate(CellConfig(), DataConfig(pool_objects=2, scenes=1, objects_per_scene=2,
+                                                 views_per_scene=2, label_points=24), out, progress=False)
+    mp.undo()
+    return out, manifest
+
+
+def test_data_generate_writes_labelled_views(tiny_data):
+    from dyngrasp.learned.dataset import GeometryDataset
+
+    out, manifest = tiny_data
+    assert manifest["frames"] >= 1 and manifest["points"] > 0 and manifest["size_mb"] > 0
+    data = GeometryDataset(out)
+    f = data.frames[0]
+    assert f.points.shape[1] == 3 and (f.points[:, 2] > 0).all()
+    assert (f.obj >= 0).any() and (f.obj < 2).all()
+    seeds = np.flatnonzero(f.obj >= 0)[:10]
+    lab = data.seed_labels(f, seeds)
+    assert lab.scores.shape == (len(seeds), 300, 12, 5)
+    assert 0 <= lab.scores.min() and lab.scores.max() <= 1.0
+    assert np.allclose(lab.views.max(axis=1)[lab.views.max(axis=1) > 0], 1.0)
+
+
+def test_view_maps_follow_the_object():
+    """An object turned with the camera keeps its labels at the same templates: the map of
+    the identity is the identity, and a turned object maps the turned templates back."""
+    from dyngrasp.data.generate import view_maps
+    from dyngrasp.labels.views import fibonacci_views
+
+    own = grasp_rotations(-fibonacci_views(300), 12)
+    vm, am = view_maps(np.eye(3), own)
+    assert (vm == np.arange(300)[:, None]).all() and (am == np.arange(12)[None]).all()
+    R = grasp_rotations(np.array([[0.3, -0.2, 0.9]]), 1)[0, 0]
+    vm, am = view_maps(R, own)
+    # The object-frame grasp chosen is close to the camera template seen from the object.
+    q = np.einsum("ji,vajk->vaik", R, own)
+    chosen = own[vm, am]
+    cos_x = np.einsum("vai,vai->va", q[..., 0], chosen[..., 0])
+    assert np.median(cos_x) > np.cos(np.radians(10))
+
+
+def test_forward_shapes_and_determinism():
+    torch.manual_seed(0)
+    net = GeometryNet(NetworkShape()).eval()
+    pts = fish_cloud().astype(np.float32)
+    cols = np.full_like(pts, 0.5)
+    with torch.no_grad():
+        enc = encode(net, VirtualCamera(), pts, cols)
+        again = encode(net, VirtualCamera(), pts, cols)
+        seeds = np.arange(0, len(pts), 7)
+        approaches = np.tile([0.0, 0.0, 1.0], (len(seeds), 1))
+        s, w, st, frames = grasp_head(net, enc, seeds, approaches)
+    assert enc.feats.shape == (len(pts), 64) and enc.objectness.shape == (len(pts), 2)
+    assert torch.equal(enc.feats, again.feats)
+    assert s.shape == (len(seeds), 12, 5) and w.shape == s.shape and st.shape == (len(seeds), 12)
+    assert np.allclose(frames[:, :, 0], approaches)
+
+
+def test_decode_picks_the_best_angle_and_depth_by_the_stable_score():
+    scores = np.zeros((2, 12, 5))
+    scores[0, 3, 2] = 0.9            # seed 0: best raw score at angle 3 ...
+    scores[0, 7, 4] = 0.8            # ... but angle 7 passes nearer the centre of mass
+    scores[1, :, :] = 0.01           # seed 1: nothing worth keeping
+    stable = np.ones((2, 12)) * 0.5
+    stable[0, 7] = 0.0
+    widths = np.full((2, 12, 5), 0.04)
+    approaches = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, 1.0]])
+    origins = np.array([[0.1, 0.0, 0.4], [0.0, 0.0, 0.4]])
+    depths = np.array([0.005, 0.01, 0.02, 0.03, 0.04])
+    gg, which = decode(scores, widths, stable, approaches, origins, depths, 0.022, 0.085, 0.05)
+    assert which.tolist() == [0] and len(gg) == 1
+    assert gg.scores[0] == pytest.approx(0.8) and gg.depths[0] == pytest.approx(0.04)
+    assert np.allclose(gg.rotation_matrices[0], grasp_rotations(approaches[:1], 12)[0, 7])
+    assert np.allclose(gg.translations[0], origins[0])
+
+
+def test_checkpoint_errors_name_the_file_and_version(tmp_path):
+    with pytest.raises(CheckpointError, match="no such checkpoint.*version 1"):
+        load_weights(tmp_path / "missing.pt")
+    net = GeometryNet(NetworkShape())
+    good = tmp_path / "good.pt"
+    save_weights(good, net, {"depths_m": [0.005, 0.01, 0.02, 0.03, 0.04]})
+    cut = tmp_path / "cut.pt"
+    cut.write_bytes(good.read_bytes()[:1000])
+    with pytest.raises(CheckpointError, match="cut.pt: not a readable checkpoint"):
+        load_weights(cut)
+    ck = torch.load(good, weights_only=True)
+    ck["version"] = 99
+    old = tmp_path / "old.pt"
+    torch.save(ck, old)
+    with pytest.raises(CheckpointError, match="version 99.*reads version 1"):
+        load_weights(old)
+    ck["version"] = 1
+    ck["shape"]["point_features"] = 32
+    torch.save(ck, tmp_path / "other.pt")
+    with pytest.raises(CheckpointError, match="do not match"):
+        load_weights(tmp_path / "other.pt")
+    loaded, meta = load_weights(good)
+    assert meta["depths_m"][0] == 0.005 and not loaded.training
+
+
+def test_the_committed_weights_load_and_find_grasps_on_a_sample_frame():
+    """The default checkpoint (weights/geometry_v1.pt) on a synthetic fish seen from above."""
+    det = LearnedDetector(LearnedDetectorConfig())
+    pts = fish_cloud().astype(np.float32)
+    gg, feats = det.get_grasp(pts, np.full_like(pts, 0.6))
+    assert len(gg) >= 1 and feats.shape == (len(gg), 64)
+    assert (np.diff(gg.scores) <= 1e-9).all()
+    # On the fish: grasp centres near its points.
+    d = np.linalg.norm(gg.translations[:, None] - pts[None], axis=2).min(axis=1)
+    assert (d < 0.02).all()
+
+
+def test_bad_inputs_are_clear_errors():
+    det = LearnedDetector(net=GeometryNet(NetworkShape()))
+    with pytest.raises(PerceptionInputError, match="NaN"):
+        det.get_grasp(np.array([[0.0, 0.0, np.nan]] * 20, np.float32))
+    with pytest.raises(PerceptionInputError, match="in front of the camera"):
+        det.get_grasp(np.array([[0.0, 0.0, -0.5]] * 20, np.float32))
+    with pytest.raises(PerceptionInputError, match=r"\(N, 3\)"):
+        det.get_grasp(np.zeros((5, 2), np.float32))
+    gg, feats = det.get_grasp(np.zeros((0, 3), np.float32))
+    assert len(gg) == 0 and feats.shape == (0, 64)
+
+
+def test_a_few_training_steps_lower_the_loss(tiny_data, tmp_path):
+    from dyngrasp.learned.train import train
+
+    out, _ = tiny_data
+    cfg = GeometryTrainConfig(data=str(out), out=str(tmp_path / "run"), steps=40, log_every=10,
+                              checkpoint_every=40, validation_frames=0, seeds=64, rotate_deg=0,
+                              lr=3e-3)
+    train(cfg, progress=False, export=tmp_path / "w.pt")
+    import json
+
+    rows = [json.loads(line) for line in (tmp_path / "run" / "metrics.jsonl").read_text().splitlines()]
+    total = [sum(v for k, v in r.items() if k.startswith("train_")) for r in rows]
+    assert total[-1] < total[0]
+    net, meta = load_weights(tmp_path / "w.pt")
+    assert meta["depths_m"] == pytest.approx([0.005, 0.01, 0.02, 0.03, 0.04])
+    # Resuming at the end trains nothing more and keeps the step count.
+    again = train(cfg, progress=False)
+    assert again == {} or again.get("step", 40) == 40
