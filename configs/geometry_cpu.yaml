@@ -2,7 +2,7 @@
 # dyngrasp train geometry --config configs/geometry_cpu.yaml --export weights/geometry_v1.pt
 data: ~/.cache/dyngrasp/data/geometry   # `dyngrasp data generate` output
 out: runs/geometry_cpu
-steps: 4000
+steps: 7000
 lr: 0.001
 poly_power: 0.9
 seeds: 256

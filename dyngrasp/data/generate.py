@@ -37,6 +37,7 @@ from dyngrasp.labels.views import fibonacci_views
 
 DATA_VERSION = 1
 OBJECT_RADIUS_M = 0.008   # an observed point this near an object's surface belongs to it
+OBSTACLE_SPACING_M = 0.005
 
 
 def default_data_dir() -> Path:
@@ -90,7 +91,7 @@ class SceneGenerator:
         self.pool = training_objects(data.pool_objects, data.seed)
         self.labeler = ObjectLabeler(label_config(cfg, data), cfg.perception.gripper)
         self.labels: list[ObjectLabels] = []
-        self.environment = environment_points(0.006)
+        self.environment = environment_points(0.008)
         self.perception = BinPerception(cfg, "analytic", data.seed)
         self.progress = progress
 
@@ -112,7 +113,9 @@ class SceneGenerator:
             world.step(2.0)
             inside = world.in_bin()
             poses = np.stack([world.object_pose(i) for i in range(len(ids))])
-            placed = [SceneObject.place(self.pool[ids[i]].mesh, poses[i], 0.003) for i in inside]
+            # 5 mm obstacle models: the pads are 8 mm wide, and the pass scales with the points.
+            placed = [SceneObject.place(self.pool[ids[i]].mesh, poses[i], OBSTACLE_SPACING_M)
+                      for i in inside]
             labs = [self.labels[ids[i]] for i in inside]
             scene_labs = SceneLabeler(self.labeler.cfg, self.cfg.perception.gripper).label(
                 placed, labs, self.environment)

@@ -23,13 +23,15 @@ def _collisions(obs, oidx, n_obs, origins, rotations, depths, valid, widths, shi
     half_h = 0.5 * height
     for p in prange(P):
         for r in range(R):
-            any_valid = False
+            left = 0
             for di in range(D):
-                any_valid = any_valid or valid[p, r, di]
-            if not any_valid:
+                left += valid[p, r, di]
+            if left == 0:
                 continue
             Rm = rotations[r]
             for k in range(n_obs[p]):
+                if left == 0:
+                    break   # every depth of this rotation already collides
                 q = oidx[p, k]
                 px = obs[q, 0] - origins[p, 0]
                 py = obs[q, 1] - origins[p, 1]
@@ -48,6 +50,7 @@ def _collisions(obs, oidx, n_obs, origins, rotations, depths, valid, widths, shi
                     if x <= d and x >= d - finger_l - finger_w and \
                             abs(y - shifts[p, r, di]) <= 0.5 * widths[p, r, di] + finger_w:
                         hit[p, r, di] = True
+                        left -= 1
     return hit
 
 
