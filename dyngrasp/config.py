@@ -277,6 +277,8 @@ class LearnedDetectorConfig(_Section):
     objectness_thresh: float = Field(0.5, ge=0, le=1)
     graspness_thresh: float = Field(0.1, ge=0, le=1, description="Of the network's graspness (0..1).")
     min_score: float = Field(0.05, ge=0, le=1, description="Grasps scoring less are dropped.")
+    stable_score: bool = Field(True, description=(
+        "Rank by score x (1 - stable score) (the paper); False: by the score alone (ablation)."))
     top_k: int = Field(100, ge=1, le=1000, description="Grasps kept after NMS (paper: top 100).")
     threads: int = Field(2, ge=1, le=64, description="torch CPU threads.")
 

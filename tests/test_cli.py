@@ -10,7 +10,7 @@ import pytest
 from dyngrasp.cli import build_parser
 
 COMMANDS = [["bench", "motion"], ["bench", "perception"], ["bench", "service"], ["bench", "labels"],
-            ["eval", "catch"], ["eval", "grasps"],
+            ["eval", "catch"], ["eval", "grasps"], ["data", "generate"], ["train", "geometry"],
             ["docs", "config"], ["demo"], ["sim"], ["perceive"], ["control"], ["router"], ["echo"], ["status"],
             ["call"]]
 

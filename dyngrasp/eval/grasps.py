@@ -55,6 +55,7 @@ class GraspAttempt:
     rank: int                # the executed grasp's place in the detector's list (0: its best)
     raised: list[str]        # objects that rose with the hand, held or not
     held: int                # of those, how many still touched the hand at the top
+    cog_distance_m: float    # grasp centre to the target's centre of mass (nan: no target)
 
 
 @dataclass(frozen=True)
@@ -208,6 +209,10 @@ class BinScene:
         if not self.examples:
             self.examples.append(GraspExample(self.perception.last_cloud_world, gg, k))
         before = {i: w.object_pose(i)[2, 3] for i in w.in_bin()}
+        # Object frames sit at their centres of mass (eval/objects.py).
+        target = [i for i in w.in_bin() if self.objects[i].name == held[k]]
+        cog = float(np.linalg.norm(gg.translations[k] - w.object_pose(target[0])[:3, 3])) \
+            if target else float("nan")
         pre = goal.copy()
         pre[:3, 3] -= PREGRASP_M * goal[:3, 2]
         # Open to the grasp's width (plus a little), not fully: the collision check placed the
@@ -229,7 +234,7 @@ class BinScene:
         w.step(0.5)   # what fell settles before the next look
         return GraspAttempt(self.index, n, success, self.objects[picked[0]].name if success else None,
                             float(gg.scores[k]), float(mu[k]), held[k], len(gg), k,
-                            [self.objects[i].name for i in raised], len(picked))
+                            [self.objects[i].name for i in raised], len(picked), cog)
 
     def clear(self, max_attempts: int, max_failures_in_row: int = 3) -> list[GraspAttempt]:
         """Attempts until the bin is empty; `self.ending` says why it stopped."""
@@ -305,6 +310,7 @@ def run_grasps(cfg: CellConfig, objects: str = "procedural", scenes: int = 5, se
         examples += [(s, ex, bool(got and got[0].success)) for ex in scene.examples]
         bar.set_postfix(picked=f"{picked}/{total}", cleared=cleared)
     n = len(attempts)
+    cogs = np.array([a.cog_distance_m for a in attempts], float)
     ks = precisions[0].keys() if precisions else ("1", "10", "50")
     result = {
         "detector": detector, "object_source": objects, "scenes": scenes, "objects": total,
@@ -317,13 +323,17 @@ def run_grasps(cfg: CellConfig, objects: str = "procedural", scenes: int = 5, se
         "object_success_rate": picked / total,
         "completion_rate": cleared / scenes,
         "grasps_per_scene": float(np.mean(grasps_seen)) if grasps_seen else 0.0,
+        # The paper's "Influence of the Stable Score": how far the executed grasps pass from
+        # their objects' centres of mass.
+        "cog_distance_m_median": float(np.nanmedian(cogs)) if np.isfinite(cogs).any() else None,
         "scene_endings": endings,
         "objects_out_of_bin": out_of_bin,
         "precision_at_k": {k: float(np.mean([p[k] for p in precisions])) if precisions else 0.0
                            for k in ks},
         "wall_s": time.perf_counter() - t0,
         # JSON has no infinity: a grasp the judge fails outright reads null.
-        "attempt_log": [{**asdict(a), "true_mu": a.true_mu if np.isfinite(a.true_mu) else None}
+        "attempt_log": [{**asdict(a), "true_mu": a.true_mu if np.isfinite(a.true_mu) else None,
+                         "cog_distance_m": a.cog_distance_m if np.isfinite(a.cog_distance_m) else None}
                         for a in attempts],
     }
     if report_dir is not None:

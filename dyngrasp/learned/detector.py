@@ -116,7 +116,8 @@ class LearnedDetector:
                 views[:, ~inside] = -np.inf
             approaches = -self.templates[views.argmax(axis=1)]
             scores, widths, stable, _ = grasp_head(self.net, enc, seeds, approaches)
-        gg, which = decode(scores.numpy(), widths.numpy(), torch.sigmoid(stable).numpy(), approaches,
+        stable = torch.sigmoid(stable).numpy() if cfg.stable_score else np.zeros(stable.shape)
+        gg, which = decode(scores.numpy(), widths.numpy(), stable, approaches,
                            points[seeds].astype(float), self.depths, self.gripper.height_m,
                            self.gripper.max_width_m, cfg.min_score)
         feats = seed_feats.numpy()[which]

@@ -67,7 +67,7 @@ def cylinder_groups(points: np.ndarray, group_idx: np.ndarray, seeds: np.ndarray
     nb = nb.reshape(len(seeds), kk)
     found = nb < len(gp)
     nb = np.where(found, nb, 0)
-    local = np.einsum("mki,mij->mkj", gp[nb] - seeds[:, None], frames)
+    local = np.matmul((gp[nb] - seeds[:, None]).astype(np.float32), frames.astype(np.float32))
     inside = found & (local[..., 0] >= -GROUP_BEHIND_M) & (local[..., 0] <= GROUP_AHEAD_M) & \
         (np.hypot(local[..., 1], local[..., 2]) <= GROUP_RADIUS_M)
     # Inside first (stable: nearest first among them), every other one of the 2k nearest so

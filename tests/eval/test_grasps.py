@@ -88,7 +88,14 @@ def test_eval_grasps_end_to_end_clears_part_of_a_small_bin():
 
 def test_unknown_detector_is_refused():
     with pytest.raises(DyngraspError, match="detector"):
-        run_grasps(CellConfig(), detector="learned", scenes=1)
+        run_grasps(CellConfig(), detector="gsnet", scenes=1)
+
+
+def test_eval_grasps_with_the_learned_detector_picks_from_a_bin():
+    out = run_grasps(CellConfig(), "procedural", scenes=1, seed=0, per_scene=3, show_progress=False,
+                     detector="learned", clear=False)
+    assert out["detector"] == "learned" and out["attempts"] == 1
+    assert out["grasps_per_scene"] >= 1
 
 
 def test_in_water_some_objects_stay_suspended_and_the_rest_sink():
