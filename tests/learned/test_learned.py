@@ -124,15 +124,23 @@ def test_checkpoint_errors_name_the_file_and_version(tmp_path):
 
 
 def test_the_committed_weights_load_and_find_grasps_on_a_sample_frame():
-    """The default checkpoint (weights/geometry_v1.pt) on a synthetic fish seen from above."""
-    det = LearnedDetector(LearnedDetectorConfig())
-    pts = fish_cloud().astype(np.float32)
-    gg, feats = det.get_grasp(pts, np.full_like(pts, 0.6))
-    assert len(gg) >= 1 and feats.shape == (len(gg), 64)
-    assert (np.diff(gg.scores) <= 1e-9).all()
-    # On the fish: grasp centres near its points.
-    d = np.linalg.norm(gg.translations[:, None] - pts[None], axis=2).min(axis=1)
+    """The default checkpoint (weights/geometry_v1.pt) on a synthetic fish lying on a floor,
+    seen from above, through the SDK-shaped call (voxels, outliers, network, post-processing)."""
+    from dyngrasp.perception.detector import GraspDetector
+
+    fish = fish_cloud()
+    g = np.stack(np.meshgrid(np.linspace(-0.12, 0.12, 120), np.linspace(-0.1, 0.1, 100)), -1).reshape(-1, 2)
+    floor = np.column_stack([g, np.full(len(g), 0.365)]).astype(np.float32)
+    floor = floor[~((np.abs(floor[:, 0]) < 0.05) & (np.abs(floor[:, 1]) < 0.013))]
+    colors = np.vstack([np.tile([0.8, 0.4, 0.1], (len(fish), 1)), np.full((len(floor), 3), 0.5)])
+    det = GraspDetector(detector="learned")
+    gg, _ = det.get_grasp(np.vstack([fish, floor]), colors.astype(np.float32),
+                          approach=np.array([0.0, 0.0, 1.0]), approach_thresh=np.radians(30))
+    assert len(gg) >= 1 and (np.diff(gg.scores) <= 1e-9).all()
+    # On the fish: grasp centres near its points, approaching from the camera's side.
+    d = np.linalg.norm(gg.translations[:, None] - fish[None], axis=2).min(axis=1)
     assert (d < 0.02).all()
+    assert (gg.rotation_matrices[:, 2, 0] >= np.cos(np.radians(30)) - 1e-6).all()
 
 
 def test_bad_inputs_are_clear_errors():
