@@ -1,8 +1,8 @@
 """AnyGrasp-SDK-style use of the detector on a saved RGB-D frame.
 
-    python examples/grasps_from_saved_frame.py [frame.npz]
+    python examples/grasps_from_saved_frame.py [frame.npz] [--detector learned]
 
-Without an argument it first saves one wrist-camera frame of the simulated tank to
+Without a frame it first saves one wrist-camera frame of the simulated tank to
 runs/examples/frame.npz (rgb, depth, K, base_T_cam), then works from that file only, as you
 would with a frame from a real camera.
 """
@@ -32,7 +32,8 @@ def save_sim_frame(path: Path) -> Path:
     return path
 
 
-def main(path: Path) -> None:
+def main(path: Path, detector: str = "analytic") -> int:
+    """Prints the grasps `detector` (analytic or learned) finds; returns how many."""
     frame = np.load(path)
     depth, K = frame["depth"], frame["K"]
     valid = depth > 0
@@ -44,13 +45,13 @@ def main(path: Path) -> None:
     base_T_cam = frame["base_T_cam"]
     in_base = points @ base_T_cam[:3, :3].T + base_T_cam[:3, 3]
     water = lims_mask(in_base, PerceptionConfig().lims_base)
-    gg, cloud = GraspDetector().get_grasp(points, colors, lims=[-0.35, 0.35, -0.3, 0.3, 0.5, 0.66],
+    gg, cloud = GraspDetector(detector=detector).get_grasp(points, colors, lims=[-0.35, 0.35, -0.3, 0.3, 0.5, 0.66],
                                           region_mask=water,
                                           approach=np.array([0.0, 0.0, 1.0]),
                                           approach_thresh=np.radians(40))
-    print(f"{len(cloud)} points after cropping and voxels, {len(gg)} grasps")
+    print(f"{detector}: {len(cloud)} points after cropping and voxels, {len(gg)} grasps")
     if len(gg) == 0:
-        return
+        return 0
     best = gg[0]
     print(f"best: score {best.scores[0]:.3f}, width {best.widths[0] * 100:.1f} cm, "
           f"at {np.round(best.translations[0], 3)} m (camera frame)")
@@ -58,7 +59,14 @@ def main(path: Path) -> None:
     base_T_tcp = base_T_tcp_from_grasp(base_T_grasp, best.depths[0])
     print(f"send the TCP to {np.round(base_T_tcp[:3, 3], 3)} m (base frame), approach "
           f"{np.round(base_T_tcp[:3, 2], 2)}")
+    return len(gg)
 
 
 if __name__ == "__main__":
-    main(Path(sys.argv[1]) if len(sys.argv) > 1 else save_sim_frame(Path("runs/examples/frame.npz")))
+    args = sys.argv[1:]
+    detector = "analytic"
+    if "--detector" in args:
+        i = args.index("--detector")
+        detector = args[i + 1]
+        del args[i:i + 2]
+    main(Path(args[0]) if args else save_sim_frame(Path("runs/examples/frame.npz")), detector)

@@ -16,7 +16,9 @@ ROOT = Path(__file__).resolve().parents[1]
 def test_grasps_from_saved_frame(tmp_path):
     from examples.grasps_from_saved_frame import main, save_sim_frame
 
-    main(save_sim_frame(tmp_path / "frame.npz"))
+    frame = save_sim_frame(tmp_path / "frame.npz")
+    assert main(frame) >= 1
+    assert main(frame, "learned") >= 1
 
 
 @pytest.mark.service
