@@ -90,17 +90,24 @@ def crop(cloud: PointCloud, lims: tuple[float, float, float, float, float, float
     return out
 
 
-def voxel_downsample(cloud: PointCloud, voxel_m: float = 0.005) -> PointCloud:
-    """One point per occupied voxel: the mean of its points and colours (paper: 5 mm)."""
+def _voxel_keys(points: np.ndarray, voxel_m: float) -> np.ndarray:
+    """One integer per point naming its voxel (points non-empty)."""
     if voxel_m <= 0:
         raise PerceptionInputError(f"voxel size must be positive, got {voxel_m}")
-    if len(cloud) == 0:
-        return cloud
-    cells = np.floor(cloud.points / voxel_m).astype(np.int64)
+    cells = np.floor(np.asarray(points) / voxel_m).astype(np.int64)
     cells -= cells.min(axis=0)
     span = cells.max(axis=0) + 1
-    # One integer per voxel: a 1-D unique and bincounts are ~10x faster than unique rows and add.at.
-    keys = (cells[:, 0] * span[1] + cells[:, 1]) * span[2] + cells[:, 2]
+    # A 1-D unique and bincounts are ~10x faster than unique rows and add.at.
+    return (cells[:, 0] * span[1] + cells[:, 1]) * span[2] + cells[:, 2]
+
+
+def voxel_downsample(cloud: PointCloud, voxel_m: float = 0.005) -> PointCloud:
+    """One point per occupied voxel: the mean of its points and colours (paper: 5 mm)."""
+    if len(cloud) == 0:
+        if voxel_m <= 0:
+            raise PerceptionInputError(f"voxel size must be positive, got {voxel_m}")
+        return cloud
+    keys = _voxel_keys(cloud.points, voxel_m)
     _, inverse, counts = np.unique(keys, return_inverse=True, return_counts=True)
     n = len(counts)
     pts = np.column_stack([np.bincount(inverse, cloud.points[:, i], n) for i in range(3)]) / counts[:, None]
@@ -112,11 +119,7 @@ def voxel_indices(points: np.ndarray, voxel_m: float) -> np.ndarray:
     """Index of one point (the first) in each occupied voxel, ascending."""
     if len(points) == 0:
         return np.zeros(0, np.int64)
-    cells = np.floor(np.asarray(points) / voxel_m).astype(np.int64)
-    cells -= cells.min(axis=0)
-    span = cells.max(axis=0) + 1
-    keys = (cells[:, 0] * span[1] + cells[:, 1]) * span[2] + cells[:, 2]
-    return np.sort(np.unique(keys, return_index=True)[1])
+    return np.sort(np.unique(_voxel_keys(points, voxel_m), return_index=True)[1])
 
 
 def outside_boxes(points: np.ndarray, box_T_points: np.ndarray, boxes) -> np.ndarray:
