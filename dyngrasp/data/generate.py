@@ -8,8 +8,9 @@ Layout of the output folder (all numpy .npz, float16/uint8 where the precision a
                            grasps the scene's other objects and bin block (bit-packed), and its
                            views: each view's voxelised camera-frame cloud exactly as the
                            detector sees it, per point the object (-1: none), nearest label
-                           point and graspness, and per object the map from the camera's
-                           (view, angle) templates to the object's own (`view_maps`).
+                           point and graspness, and the camera pose (training maps the
+                           camera's (view, angle) templates to each object's own labels,
+                           after its augmentations: `learned/dataset.py: view_maps`).
 
 Objects come from `training_objects` (never the held-out stream). Views come in adjacent
 pairs (the second a small step from the first) for the temporal association module.
@@ -30,10 +31,9 @@ from dyngrasp.config import CellConfig, DataConfig, LabelConfig
 from dyngrasp.eval.bin_world import HAND_T_TCP, BinWorld, environment_points
 from dyngrasp.eval.grasps import BinPerception
 from dyngrasp.eval.objects import training_objects
-from dyngrasp.geometry import grasp_rotations, make_T
+from dyngrasp.geometry import make_T
 from dyngrasp.labels.object_labels import ObjectLabeler, ObjectLabels, cache_dir
 from dyngrasp.labels.scene_labels import SceneLabeler, SceneObject
-from dyngrasp.labels.views import fibonacci_views
 
 DATA_VERSION = 1
 OBJECT_RADIUS_M = 0.008   # an observed point this near an object's surface belongs to it
@@ -47,19 +47,6 @@ def default_data_dir() -> Path:
 
 def label_config(cfg: CellConfig, data: DataConfig) -> LabelConfig:
     return cfg.perception.labels.model_copy(update={"points": data.label_points})
-
-
-def view_maps(cam_R_obj: np.ndarray, own: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """For each camera-frame template grasp (view m, angle n): the object's label (view, angle)
-    nearest to it, (V, A) each; own: the labels' (V, A, 3, 3) rotations (object frame). Views
-    are matched by approach, then angles by closing axis up to sign (a parallel grasp turned
-    half a turn is the same grasp)."""
-    V, A = own.shape[:2]
-    templates = grasp_rotations(-fibonacci_views(V), A)              # camera frame
-    q = np.einsum("ji,vajk->vaik", cam_R_obj, templates)              # in the object frame
-    vi = np.argmax(q[:, 0, :, 0] @ own[:, 0, :, 0].T, axis=1)        # (V,)
-    ai = np.argmax(np.abs(np.einsum("vai,vbi->vab", q[:, :, :, 1], own[vi][:, :, :, 1])), axis=2)
-    return np.broadcast_to(vi[:, None], (V, A)).astype(np.int16), ai.astype(np.uint8)
 
 
 def random_camera(rng: np.random.Generator, data: DataConfig) -> np.ndarray:
@@ -125,7 +112,7 @@ class SceneGenerator:
             for j, (lab, sl) in enumerate(zip(labs, scene_labs)):
                 blocked = (lab.scores > 0) & (sl.scores == 0)
                 arrays[f"blocked{j}"] = np.packbits(blocked.reshape(len(lab.points), -1), axis=1)
-            frames = self._views(world, placed, labs, scene_labs, poses[inside], rng)
+            frames = self._views(world, placed, scene_labs, rng)
             arrays.update(frames)
         finally:
             world.close()
@@ -134,7 +121,7 @@ class SceneGenerator:
         np.savez_compressed(path, **arrays)
         return path
 
-    def _views(self, world: BinWorld, placed, labs, scene_labs, poses, rng) -> dict[str, np.ndarray]:
+    def _views(self, world: BinWorld, placed, scene_labs, rng) -> dict[str, np.ndarray]:
         d = self.data
         tcp_T_cam = np.linalg.inv(HAND_T_TCP) @ world.hand_T_cam
         models = np.concatenate([p.model for p in placed]) if placed else np.zeros((1, 3))
@@ -143,7 +130,7 @@ class SceneGenerator:
         model_tree = cKDTree(models)
         label_trees = [cKDTree(sl.points) for sl in scene_labs]
         out: dict[str, list] = {k: [] for k in ("points", "colors", "region", "obj", "label",
-                                                "graspness", "cam_T_world", "vmap", "amap", "count")}
+                                                "graspness", "cam_T_world", "count")}
         cams = []
         for _ in range(d.views_per_scene // 2):
             first = random_camera(rng, d)
@@ -166,9 +153,6 @@ class SceneGenerator:
                 if m.any():
                     label[m] = tree.query(pw[m])[1]
                     gness[m] = scene_labs[j].graspness[label[m]]
-            maps = [view_maps(cam_T_world[:3, :3] @ pose[:3, :3], lab.rotations())
-                    for pose, lab in zip(poses, labs)]
-            V, A = labs[0].scores.shape[1:3] if labs else (1, 1)
             out["points"].append(cloud.points.astype(np.float16))
             out["colors"].append(np.round(cloud.colors * 255).astype(np.uint8))
             out["region"].append(region)
@@ -176,15 +160,12 @@ class SceneGenerator:
             out["label"].append(label)
             out["graspness"].append(gness.astype(np.float16))
             out["cam_T_world"].append(cam_T_world.astype(np.float32))
-            out["vmap"].append(np.stack([m[0] for m in maps]) if maps else np.zeros((0, V, A), np.int16))
-            out["amap"].append(np.stack([m[1] for m in maps]) if maps else np.zeros((0, V, A), np.uint8))
             out["count"].append(len(pw))
         if not out["count"]:
             return {"count": np.zeros(0, np.int64)}
         per_point = ("points", "colors", "region", "obj", "label", "graspness")
         arrays = {k: np.concatenate(out[k]) for k in per_point}
-        arrays.update(cam_T_world=np.stack(out["cam_T_world"]), vmap=np.stack(out["vmap"]),
-                      amap=np.stack(out["amap"]), count=np.array(out["count"], np.int64))
+        arrays.update(cam_T_world=np.stack(out["cam_T_world"]), count=np.array(out["count"], np.int64))
         return arrays
 
 

@@ -8,16 +8,35 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass, replace
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from dyngrasp.data.generate import DATA_VERSION, view_maps
+from dyngrasp.data.generate import DATA_VERSION
 from dyngrasp.exceptions import DyngraspError
 from dyngrasp.geometry import grasp_rotations
+from dyngrasp.labels.views import fibonacci_views
 
 GRASPNESS_SCALE = 0.3   # label graspness (fraction of good grasps) / this, clipped to 1
+
+
+@lru_cache(maxsize=4)
+def _camera_templates(views: int, angles: int) -> np.ndarray:
+    return grasp_rotations(-fibonacci_views(views), angles)
+
+
+def view_maps(cam_R_obj: np.ndarray, own: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For each camera-frame template grasp (view m, angle n): the object's label (view, angle)
+    nearest to it, (V, A) each; own: the labels' (V, A, 3, 3) rotations (object frame). Views
+    are matched by approach, then angles by closing axis up to sign (a parallel grasp turned
+    half a turn is the same grasp)."""
+    V, A = own.shape[:2]
+    q = np.einsum("ji,vajk->vaik", cam_R_obj, _camera_templates(V, A))   # in the object frame
+    vi = np.argmax(q[:, 0, :, 0] @ own[:, 0, :, 0].T, axis=1)        # (V,)
+    ai = np.argmax(np.abs(np.einsum("vai,vbi->vab", q[:, :, :, 1], own[vi][:, :, :, 1])), axis=2)
+    return np.broadcast_to(vi[:, None], (V, A)).astype(np.int16), ai.astype(np.uint8)
 
 
 @dataclass(frozen=True)

@@ -48,7 +48,7 @@ def test_data_generate_writes_labelled_views(tiny_data):
 def test_view_maps_follow_the_object():
     """An object turned with the camera keeps its labels at the same templates: the map of
     the identity is the identity, and a turned object maps the turned templates back."""
-    from dyngrasp.data.generate import view_maps
+    from dyngrasp.learned.dataset import view_maps
     from dyngrasp.labels.views import fibonacci_views
 
     own = grasp_rotations(-fibonacci_views(300), 12)
