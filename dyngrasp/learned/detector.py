@@ -10,8 +10,8 @@ import numpy as np
 import torch
 from scipy.spatial import cKDTree
 
-from dyngrasp.config import GripperGeometryConfig, LearnedDetectorConfig
-from dyngrasp.exceptions import PerceptionInputError
+from dyngrasp.config import GripperGeometryConfig, LabelConfig, LearnedDetectorConfig
+from dyngrasp.exceptions import CheckpointError, PerceptionInputError
 from dyngrasp.geometry import grasp_rotations
 from dyngrasp.grasp import GraspGroup
 from dyngrasp.learned.checkpoint import load_weights
@@ -19,9 +19,11 @@ from dyngrasp.learned.network import GeometryNet
 from dyngrasp.learned.pipeline import encode, grasp_head, templates
 from dyngrasp.learned.raster import VirtualCamera
 from dyngrasp.learned.sampling import farthest_points
+from dyngrasp.perception.cloud import checked_cloud
 from dyngrasp.perception.postprocess import PostProcessor
 
 MIN_POINTS = 16
+POSTPROCESS_NEIGHBOURS = 1024   # cloud points within reach the post-processing looks at (as analytic's)
 
 
 def decode(scores: np.ndarray, widths: np.ndarray, stable: np.ndarray, approaches: np.ndarray,
@@ -56,14 +58,15 @@ class LearnedDetector:
         else:
             self.meta = {}
         self.net = net.eval()
-        self.depths = np.asarray(self.meta.get("depths_m", (0.005, 0.01, 0.02, 0.03, 0.04)), float)
+        # A network handed in without a card uses the label recipe's depths.
+        self.depths = np.asarray(self.meta.get("depths_m", LabelConfig().depths_m), float)
         if len(self.depths) != self.net.shape.depths:
-            raise PerceptionInputError(f"{self.cfg.weights}: {len(self.depths)} depths in its card, "
-                                       f"{self.net.shape.depths} in the network")
+            raise CheckpointError(f"{self.cfg.weights}: {len(self.depths)} depths in its meta, "
+                                  f"{self.net.shape.depths} in the network")
         self.templates = templates(self.net.shape.views)
         self.camera = VirtualCamera()
         self.rng = np.random.default_rng(seed)
-        self.postprocess = PostProcessor(self.gripper, 1024)
+        self.postprocess = PostProcessor(self.gripper, POSTPROCESS_NEIGHBOURS)
         self.last_timing_ms: dict[str, float] = {}
         self.last_candidates = 0   # grasps decoded before NMS, last call
         torch.set_num_threads(self.cfg.threads)
@@ -75,16 +78,9 @@ class LearnedDetector:
         """Grasps (camera frame, best first, NMS'd, centred, collision-checked) and each one's
         seed feature (for association). Arguments as `AnalyticDetector.get_grasp`: the
         approach cone limits the views a seed may pick."""
-        points = np.asarray(points, dtype=np.float32)
-        if points.ndim != 2 or points.shape[1] != 3:
-            raise PerceptionInputError(f"points must be (N, 3), got {points.shape}")
-        if not np.isfinite(points).all():
-            raise PerceptionInputError("points contain NaN or inf; drop invalid depth first")
+        points = checked_cloud(points, region_mask, np.float32)
         if len(points) and points[:, 2].min() <= 0:
             raise PerceptionInputError("points must lie in front of the camera (z > 0, camera frame)")
-        if region_mask is not None and np.shape(region_mask) != (len(points),):
-            raise PerceptionInputError(
-                f"region_mask must be one bool per point ({len(points)}), got {np.shape(region_mask)}")
         colors = np.zeros_like(points) if colors is None else np.asarray(colors, np.float32)
         cfg = self.cfg
         F = self.net.shape.point_features

@@ -15,10 +15,10 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from dyngrasp.config import AnalyticDetectorConfig, GripperGeometryConfig
-from dyngrasp.exceptions import PerceptionInputError
 from dyngrasp.geometry import grasp_rotations
 from dyngrasp.grasp import GraspGroup
 from dyngrasp.labels.object_labels import run_kernel
+from dyngrasp.perception.cloud import checked_cloud
 from dyngrasp.perception.postprocess import PostProcessor
 
 
@@ -79,14 +79,7 @@ class AnalyticDetector:
         collision_detection=False skips the 3-box collision test. max_grasps: how many NMS
         keeps (-1: the config's top_k, None: all).
         """
-        points = np.asarray(points, dtype=np.float64)
-        if points.ndim != 2 or points.shape[1] != 3:
-            raise PerceptionInputError(f"points must be (N, 3), got {points.shape}")
-        if not np.isfinite(points).all():
-            raise PerceptionInputError("points contain NaN or inf; drop invalid depth first")
-        if region_mask is not None and np.shape(region_mask) != (len(points),):
-            raise PerceptionInputError(
-                f"region_mask must be one bool per point ({len(points)}), got {np.shape(region_mask)}")
+        points = checked_cloud(points, region_mask)
         colors = np.zeros_like(points) if colors is None else np.asarray(colors, np.float64)
         self.last_timing_ms, self.last_candidates = {}, 0
         if len(points) < self.cfg.min_points:

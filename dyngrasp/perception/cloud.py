@@ -90,6 +90,20 @@ def crop(cloud: PointCloud, lims: tuple[float, float, float, float, float, float
     return out
 
 
+def checked_cloud(points: np.ndarray, region_mask: np.ndarray | None, dtype=np.float64) -> np.ndarray:
+    """A detector's input as an (N, 3) array of `dtype`; PerceptionInputError for another
+    shape, NaN or inf, or a region_mask that is not one bool per point."""
+    points = np.asarray(points, dtype=dtype)
+    if points.ndim != 2 or points.shape[1] != 3:
+        raise PerceptionInputError(f"points must be (N, 3), got {points.shape}")
+    if not np.isfinite(points).all():
+        raise PerceptionInputError("points contain NaN or inf; drop invalid depth first")
+    if region_mask is not None and np.shape(region_mask) != (len(points),):
+        raise PerceptionInputError(
+            f"region_mask must be one bool per point ({len(points)}), got {np.shape(region_mask)}")
+    return points
+
+
 def _voxel_keys(points: np.ndarray, voxel_m: float) -> np.ndarray:
     """One integer per point naming its voxel (points non-empty)."""
     if voxel_m <= 0:
