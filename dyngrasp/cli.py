@@ -10,7 +10,7 @@ import sys
 # Offscreen GL rendering of the wrist camera where it exists (the ray-cast fallback differs).
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from dyngrasp.config import load_config
+from dyngrasp.config import load_config, parse_config
 from dyngrasp.exceptions import DyngraspError
 
 EPILOG = """examples:
@@ -62,8 +62,7 @@ def _data_generate(args: argparse.Namespace) -> int:
     overrides = {k: v for k, v in (("scenes", args.scenes), ("pool_objects", args.pool),
                                    ("views_per_scene", args.views), ("seed", args.seed),
                                    ("label_points", args.label_points)) if v is not None}
-    data = data.model_copy(update=overrides)
-    DataConfig.model_validate(data.model_dump())   # the overrides are checked like the file
+    data = parse_config({**data.model_dump(), **overrides}, DataConfig, "data generate flags")
     out = Path(args.out) if args.out else default_data_dir()
     manifest = generate(load_config(args.config), data, out, progress=True)
     result = {k: manifest[k] for k in ("scenes", "frames", "points", "size_mb", "label_s", "total_s")}
@@ -81,7 +80,7 @@ def _train_geometry(args: argparse.Namespace) -> int:
     cfg = load_config(args.config, GeometryTrainConfig)
     overrides = {k: v for k, v in (("data", args.data), ("out", args.out), ("steps", args.steps))
                  if v is not None}
-    cfg = GeometryTrainConfig.model_validate({**cfg.model_dump(), **overrides})
+    cfg = parse_config({**cfg.model_dump(), **overrides}, GeometryTrainConfig, "train geometry flags")
     metrics = train(cfg, progress=True, export=Path(args.export) if args.export else None)
     emit(metrics, args.json, "dyngrasp train geometry")
     return 0
