@@ -16,6 +16,7 @@ from dyngrasp.exceptions import DyngraspError
 EPILOG = """examples:
   dyngrasp demo                      # the cell as three processes over Zenoh
   dyngrasp eval catch --episodes 5 --fish 8 --json
+  dyngrasp eval tracking --sequences 8 --json
   dyngrasp status                    # of a running cell
   dyngrasp call controller/cmd/stop
 """
@@ -83,6 +84,38 @@ def _train_geometry(args: argparse.Namespace) -> int:
     cfg = parse_config({**cfg.model_dump(), **overrides}, GeometryTrainConfig, "train geometry flags")
     metrics = train(cfg, progress=True, export=Path(args.export) if args.export else None)
     emit(metrics, args.json, "dyngrasp train geometry")
+    return 0
+
+
+def _train_association(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from dyngrasp.association.train import train
+    from dyngrasp.config import AssociationTrainConfig
+    from dyngrasp.eval.reporting import emit
+
+    cfg = load_config(args.config, AssociationTrainConfig)
+    overrides = {k: v for k, v in (("data", args.data), ("out", args.out), ("steps", args.steps),
+                                   ("fish_sequences", args.fish_sequences)) if v is not None}
+    cfg = parse_config({**cfg.model_dump(), **overrides}, AssociationTrainConfig,
+                       "train association flags")
+    metrics = train(cfg, load_config(args.cell_config), progress=True,
+                    export=Path(args.export) if args.export else None)
+    emit(metrics, args.json, "dyngrasp train association")
+    return 0
+
+
+def _eval_tracking(args: argparse.Namespace) -> int:
+    from dyngrasp.eval.reporting import emit
+    from dyngrasp.eval.tracking import TRACKERS, run_tracking
+
+    trackers = tuple(args.trackers.split(",")) if args.trackers else TRACKERS
+    unknown = [t for t in trackers if t not in TRACKERS]
+    if unknown:
+        raise DyngraspError(f"--trackers: unknown {unknown}; choose from {', '.join(TRACKERS)}")
+    result = run_tracking(load_config(args.config), args.sequences, args.seed, args.duration,
+                          trackers)
+    emit(result, args.json, "dyngrasp eval tracking")
     return 0
 
 
@@ -351,6 +384,22 @@ def build_parser() -> argparse.ArgumentParser:
     geo.add_argument("--json", action="store_true", help="print one JSON object last")
     geo.set_defaults(func=_train_geometry)
 
+    asc = tr_sub.add_parser(
+        "association", help="the temporal association module on the frozen geometry module's "
+                            "grasps (static view pairs + swimming fish); resumes from OUT/last.pt",
+        epilog="example:\n  dyngrasp train association --config configs/association_cpu.yaml "
+               "--export weights/association_v1.pt",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    asc.add_argument("--config", required=True, help="AssociationTrainConfig YAML (the recipe)")
+    asc.add_argument("--cell-config", help="cell config YAML (tank, camera, perception)")
+    asc.add_argument("--data", help="`data generate` folder (overrides the recipe's)")
+    asc.add_argument("--fish-sequences", type=int, help="swimming-fish sequences (overrides)")
+    asc.add_argument("--out", help="run folder (overrides the recipe's)")
+    asc.add_argument("--steps", type=int)
+    asc.add_argument("--export", help="write the inference weights here when done")
+    asc.add_argument("--json", action="store_true", help="print one JSON object last")
+    asc.set_defaults(func=_train_association)
+
     docs = sub.add_parser("docs", help="generated documentation")
     docs_sub = docs.add_subparsers(dest="docs", required=True)
     docs_cfg = docs_sub.add_parser("config", help="the config reference, from the typed configs",
@@ -386,6 +435,18 @@ def build_parser() -> argparse.ArgumentParser:
                                    "(one file per episode: FILE_000.mp4, ...)")
     c.add_argument("--json", action="store_true", help="print one JSON object last")
     c.set_defaults(func=_eval_catch)
+    trk = ev_sub.add_parser(
+        "tracking", help="grasp trackers on swimming fish and crossing identical pairs: "
+                         "accuracy, switches per minute, track length",
+        epilog="example:\n  dyngrasp eval tracking --sequences 8 --seed 0 --json",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    trk.add_argument("--config", help="cell config YAML")
+    trk.add_argument("--sequences", type=int, default=8, help="odd ones are crossing pairs")
+    trk.add_argument("--seed", type=int, default=0, help="sequence k uses seed * 1000 + k")
+    trk.add_argument("--duration", type=float, default=6.0, help="simulated seconds per sequence")
+    trk.add_argument("--trackers", help="comma-separated (default: association,association+gating,nearest)")
+    trk.add_argument("--json", action="store_true", help="print one JSON object last")
+    trk.set_defaults(func=_eval_tracking)
     gr = ev_sub.add_parser(
         "grasps", help="bin picking with the arm's gripper, judged by physics and analytic labels",
         epilog="examples:\n  dyngrasp eval grasps --objects procedural --scenes 10 --seed 0 --json\n"
@@ -455,6 +516,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     control = node("control", "the controller daemon: Algorithm 1 and the servo loop",
                    "dyngrasp control --predictor kalman")
+    control.add_argument("--perception", choices=["oracle", "analytic", "learned"], default=None,
+                         help="what the cell's perception node runs (association needs learned)")
     control.add_argument("--tracker", choices=["nearest", "association"], default=None)
     control.add_argument("--predictor", choices=["momentum", "kalman"], default=None)
     control.set_defaults(func=_control)

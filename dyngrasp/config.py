@@ -206,6 +206,18 @@ class KalmanConfig(_Section):
     max_gated: int = Field(3, ge=1, description="Consecutive outliers that restart the filter.")
 
 
+class AssociationTrackerConfig(_Section):
+    """`--tracker association`: the paper's cosine correspondence to the last frame's target
+    feature, optionally gated by where the predictor expects the target."""
+
+    gate: bool = Field(True, description=(
+        "Only grasps within gate_m of the predicted target compete (beyond the paper: stops "
+        "switches between two similar fish)."))
+    gate_m: float = Field(0.05, gt=0, le=1.0, description="Gate radius about the prediction (m).")
+    min_similarity: float = Field(0.5, ge=-1, le=1, description=(
+        "Best cosine correspondence below this: the target is not in the frame."))
+
+
 class ControllerConfig(_Section):
     """Algorithm 1 (the paper's dynamic grasping loop); defaults are the paper's numbers."""
 
@@ -226,6 +238,7 @@ class ControllerConfig(_Section):
     lift_height_m: float = Field(0.15, gt=0.05, le=0.5, description="Above the water surface.")
     max_approach_tilt_deg: float = Field(30.0, gt=0, le=90, description="Grasps steeper are ignored.")
     nearest_max_jump_m: float = Field(0.06, gt=0, description="nearest: farther is a lost track.")
+    association: AssociationTrackerConfig = AssociationTrackerConfig()
     lost_after_s: float = Field(0.3, ge=0, le=2, description=(
         "A target unseen this long is lost (paper: 0, at once); meanwhile the prediction coasts."))
     empty_grasp_width_m: float = Field(0.004, ge=0, description="Closed narrower: nothing held.")
@@ -233,6 +246,13 @@ class ControllerConfig(_Section):
     # a fish turning away from it (seeds 0-4, 8 fish: 0.02 gave 40/45 attempts, 0.06 40/42).
     workspace_margin_m: float = Field(0.06, ge=0, description="Shrinks the tank for target choice.")
     kalman: KalmanConfig = KalmanConfig()
+
+    @model_validator(mode="after")
+    def _tracker_needs_features(self) -> ControllerConfig:
+        if self.tracker == "association" and self.perception != "learned":
+            raise ValueError("tracker: association compares the learned module's feature "
+                             f"vectors; it needs perception: learned (got {self.perception!r})")
+        return self
 
 
 # --- perception --------------------------------------------------------------------------------
@@ -275,12 +295,17 @@ class LearnedDetectorConfig(_Section):
         "Checkpoint; a relative path is looked up from the working folder, then the repository."))
     seeds: int = Field(1024, ge=1, le=8192, description="Graspable points sampled (paper: M = 1024).")
     objectness_thresh: float = Field(0.5, ge=0, le=1)
-    graspness_thresh: float = Field(0.1, ge=0, le=1, description="Of the network's graspness (0..1).")
+    graspness_thresh: float = Field(0.03, ge=0, le=1, description=(
+        "Of the network's graspness (0..1); GSNet's 0.1 leaves a fish in water without a "
+        "grasp in a third of the frames it is seen in."))
     min_score: float = Field(0.05, ge=0, le=1, description="Grasps scoring less are dropped.")
     stable_score: bool = Field(True, description=(
         "Rank by score x (1 - stable score) (the paper); False: by the score alone (ablation)."))
     top_k: int = Field(100, ge=1, le=1000, description="Grasps kept after NMS (paper: top 100).")
     threads: int = Field(2, ge=1, le=64, description="torch CPU threads.")
+    association_weights: str | None = Field("weights/association_v1.pt", description=(
+        "The temporal association module's checkpoint: its feature vectors become each "
+        "grasp's features (what `--tracker association` compares). None: seed features."))
 
 
 class GeometryTrainConfig(_Section):
@@ -300,6 +325,39 @@ class GeometryTrainConfig(_Section):
     validation_frames: int = Field(24, ge=0, le=10000, description="Held back from training.")
     checkpoint_every: int = Field(500, ge=1)
     log_every: int = Field(50, ge=1)
+    threads: int = Field(2, ge=1, le=64)
+    seed: int = 0
+
+
+class AssociationTrainConfig(_Section):
+    """`dyngrasp train association` (configs/association_cpu.yaml is the default): the
+    geometry module frozen, the association network trained on its dense grasps."""
+
+    data: str | None = Field(None, description=(
+        "A `dyngrasp data generate` folder: adjacent views of static scenes. None: fish only."))
+    geometry_weights: str = Field("weights/geometry_v1.pt", description="The frozen geometry module.")
+    fish_sequences: int = Field(60, ge=0, le=10000, description=(
+        "Swimming-fish sequences (half of them crossing pairs), from their own seed stream."))
+    fish_duration_s: float = Field(4.0, gt=0, le=120)
+    out: str = Field("runs/association", description="Pairs cache, checkpoints, metrics.jsonl.")
+    steps: int = Field(6000, ge=1, le=10_000_000)
+    lr: float = Field(1e-3, gt=0, le=1, description="Adam; poly decay (paper).")
+    poly_power: float = Field(0.9, ge=0, le=5)
+    pairs_per_step: int = Field(4, ge=1, le=256, description="Cloud pairs per mini-batch (paper: 4).")
+    max_grasps: int = Field(512, ge=8, le=4096, description="Grasps per cloud used per step (paper: M).")
+    tau: float = Field(0.1, gt=0, le=10, description="Contrastive temperature (paper: 0.1).")
+    sigma: float = Field(0.1, gt=0, description="Positives: grasp distance at most this (paper: 0.1).")
+    w_max_m: float = Field(0.085, gt=0, le=0.5, description=(
+        "d = dt / w_max + gamma dR / pi. The paper calls w_max the gripper's maximum width "
+        "and also prints 0.01 m; ours is 0.085 m (0.01 leaves 1-4% of grasps any positive)."))
+    gamma: float = Field(0.1, ge=0, le=10, description="Rotation weight of the distance (paper: 0.1).")
+    remove_object_p: float = Field(0.2, ge=0, le=1, description="Objects dropped from a pair (paper: 0.2).")
+    rotate_deg: float = Field(30.0, ge=0, le=180, description="Pair turned together about the camera axis.")
+    translate_m: float = Field(0.05, ge=0, le=1, description="Pair moved together (m).")
+    color_jitter: float = Field(0.1, ge=0, le=1)
+    validation_pairs: int = Field(40, ge=0, le=100000, description="Held back (every k-th pair).")
+    log_every: int = Field(50, ge=1)
+    checkpoint_every: int = Field(500, ge=1)
     threads: int = Field(2, ge=1, le=64)
     seed: int = 0
 

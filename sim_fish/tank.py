@@ -52,11 +52,16 @@ def sample_fish_poses(cfg: CellConfig, rng: np.random.Generator,
 class FishTank:
     """The whole simulated cell. Drivers, camera and fish are advanced by `step`."""
 
-    def __init__(self, cfg: CellConfig | None = None, seed: int = 0):
+    def __init__(self, cfg: CellConfig | None = None, seed: int = 0,
+                 fish_poses: list[tuple[np.ndarray, float]] | None = None):
+        """fish_poses: (position, yaw) of every fish at the start (default: seeded, apart)."""
         self.cfg = cfg or CellConfig()
         self.seed = seed
         self.rng = np.random.default_rng(seed)
-        xml = build_scene_xml(self.cfg, sample_fish_poses(self.cfg, self.rng))
+        poses = sample_fish_poses(self.cfg, self.rng) if fish_poses is None else fish_poses
+        if len(poses) != self.cfg.sim.fish.count:
+            raise ValueError(f"{len(poses)} fish poses for sim.fish.count = {self.cfg.sim.fish.count}")
+        xml = build_scene_xml(self.cfg, poses)
         self.model = mujoco.MjModel.from_xml_string(xml)
         self.data = mujoco.MjData(self.model)
         self.dt_s = self.model.opt.timestep

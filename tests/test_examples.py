@@ -21,6 +21,12 @@ def test_grasps_from_saved_frame(tmp_path):
     assert main(frame, "learned") >= 1
 
 
+def test_track_grasps_follows_a_fish():
+    from examples.track_grasps import main
+
+    assert main(frames=12) >= 6
+
+
 @pytest.mark.service
 def test_the_minimal_robot_process_is_driven_by_the_controller(tmp_path):
     endpoint = free_endpoint()

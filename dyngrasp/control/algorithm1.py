@@ -156,6 +156,7 @@ class DynamicGraspController:
             if len(grasps) == 0:
                 return
             idx = int(np.argmax(grasps.scores))          # line 12: best grasp, first frame
+            self.tracker.start(features[idx])
             # The gripper is symmetric under a half turn: start the track on the yaw nearer the
             # wrist's, the predictor keeps it continuous from there.
             self._yaw_ref = tool_yaw(base_T_tcp_now[:3, :3])

@@ -1,5 +1,5 @@
 """Trackers: the association step of Algorithm 1 (line 14): which of this frame's grasps is the
-one we were tracking."""
+one we were tracking. Grasps arrive in the base frame with one feature row each."""
 
 from __future__ import annotations
 
@@ -7,13 +7,20 @@ from typing import Protocol
 
 import numpy as np
 
+from dyngrasp.config import AssociationTrackerConfig
+from dyngrasp.exceptions import DyngraspError
 from dyngrasp.grasp import GraspGroup
+
+POSE_DIM = 12   # every feature row ends with the grasp's pose (perception/frame_perception.py)
 
 
 class Tracker(Protocol):
     name: str
 
     def reset(self) -> None: ...
+
+    def start(self, feature: np.ndarray) -> None:
+        """A track begins on the grasp with this feature row (line 12)."""
 
     def select(self, grasps_base: GraspGroup, features: np.ndarray,
                previous_base_T_grasp: np.ndarray) -> int | None:
@@ -32,6 +39,9 @@ class NearestTracker:
     def reset(self) -> None:
         pass
 
+    def start(self, feature: np.ndarray) -> None:
+        pass
+
     def select(self, grasps_base: GraspGroup, features: np.ndarray,
                previous_base_T_grasp: np.ndarray) -> int | None:
         if len(grasps_base) == 0:
@@ -41,11 +51,67 @@ class NearestTracker:
         return best if d[best] <= self.max_jump_m else None
 
 
-def make_tracker(name: str, max_jump_m: float) -> Tracker:
+class AssociationTracker:
+    """The paper's temporal association: the grasp whose feature vector has the highest cosine
+    correspondence with the target's in the last frame (the temporal buffer), which then
+    replaces it. With `gate`, only grasps within gate_m of where the target is expected
+    compete. Features: the association module's unit vectors, then the pose."""
+
+    def __init__(self, cfg: AssociationTrackerConfig = AssociationTrackerConfig()):
+        self.cfg = cfg
+        self.name = "association+gating" if cfg.gate else "association"
+        self.feature: np.ndarray | None = None
+        self.last_similarity = float("nan")
+
+    def reset(self) -> None:
+        self.feature = None
+
+    def start(self, feature: np.ndarray) -> None:
+        self.feature = _unit(_embedding(feature[None])[0])
+
+    def correspondence(self, features: np.ndarray) -> np.ndarray:
+        """(N,) cosine correspondence of each row with the buffered target feature."""
+        if self.feature is None:
+            raise DyngraspError("AssociationTracker.select before start: no target feature")
+        f = _embedding(features)
+        if f.shape[1] != len(self.feature):
+            raise DyngraspError(f"feature rows of {f.shape[1] + POSE_DIM} columns, the target's "
+                                f"had {len(self.feature) + POSE_DIM}: perception changed mid-track")
+        return (f @ self.feature) / np.maximum(np.linalg.norm(f, axis=1), 1e-12)
+
+    def select(self, grasps_base: GraspGroup, features: np.ndarray,
+               previous_base_T_grasp: np.ndarray) -> int | None:
+        if len(grasps_base) == 0:
+            return None
+        s = self.correspondence(features)
+        if self.cfg.gate:
+            far = np.linalg.norm(grasps_base.translations - previous_base_T_grasp[:3, 3], axis=1) \
+                > self.cfg.gate_m
+            s = np.where(far, -np.inf, s)
+        best = int(np.argmax(s))
+        self.last_similarity = float(s[best])
+        if not s[best] >= self.cfg.min_similarity:
+            return None
+        self.feature = _unit(_embedding(features[best:best + 1])[0])
+        return best
+
+
+def _embedding(features: np.ndarray) -> np.ndarray:
+    f = np.asarray(features, dtype=float)
+    if f.ndim != 2 or f.shape[1] <= POSE_DIM:
+        raise DyngraspError(f"association needs feature rows of C + {POSE_DIM} columns, got "
+                            f"{f.shape}: use perception learned with its association weights")
+    return f[:, :-POSE_DIM]
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / max(float(np.linalg.norm(v)), 1e-12)
+
+
+def make_tracker(name: str, max_jump_m: float,
+                 association: AssociationTrackerConfig = AssociationTrackerConfig()) -> Tracker:
     if name == "nearest":
         return NearestTracker(max_jump_m)
     if name == "association":
-        raise NotImplementedError(
-            "the learned association tracker arrives with the temporal association module; "
-            "use --tracker nearest for now")
+        return AssociationTracker(association)
     raise ValueError(f"unknown tracker {name!r} (choose nearest or association)")

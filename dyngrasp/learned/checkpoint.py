@@ -1,10 +1,13 @@
-"""Saving and loading GeometryNet weights, with errors that name the file and the version."""
+"""Saving and loading network weights (geometry and association), with errors that name
+the file and the version."""
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Callable
 
 import torch
+from torch import nn
 
 from dyngrasp.exceptions import CheckpointError
 from dyngrasp.learned.network import GeometryNet, NetworkShape
@@ -22,36 +25,44 @@ def resolve(path: str | Path) -> Path:
     return REPO_ROOT / p
 
 
-def save_weights(path: Path, net: GeometryNet, meta: dict | None = None) -> None:
+def save_weights(path: Path, net: nn.Module, meta: dict | None = None,
+                 fmt: str = FORMAT) -> None:
     """The inference weights alone (float32), with the network's shape and `meta`."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp")
-    torch.save({"format": FORMAT, "version": VERSION, "shape": net.shape.to_dict(),
+    torch.save({"format": fmt, "version": VERSION, "shape": net.shape.to_dict(),
                 "state_dict": net.state_dict(), "meta": meta or {}}, tmp)
     tmp.replace(path)
 
 
-def load_weights(path: str | Path) -> tuple[GeometryNet, dict]:
-    """(network in eval mode, its meta). Raises CheckpointError on a missing, truncated,
-    foreign or mismatched file."""
+def load_checkpoint(path: str | Path, fmt: str, build: Callable[[dict], nn.Module],
+                    how_to_train: str) -> tuple[nn.Module, dict]:
+    """(network built by `build(shape)` in eval mode, its meta). Raises CheckpointError on a
+    missing, truncated, foreign or mismatched file."""
     p = resolve(path)
     if not p.exists():
-        raise CheckpointError(f"{p}: no such checkpoint (expected {FORMAT} version {VERSION}; "
-                              "train one with `dyngrasp train geometry`)")
+        raise CheckpointError(f"{p}: no such checkpoint (expected {fmt} version {VERSION}; "
+                              f"train one with `{how_to_train}`)")
     try:
         ck = torch.load(p, map_location="cpu", weights_only=True)
     except Exception as e:   # torch raises several types for a cut or foreign file
         raise CheckpointError(f"{p}: not a readable checkpoint ({type(e).__name__}: {e}); "
-                              f"expected {FORMAT} version {VERSION}") from e
-    if not isinstance(ck, dict) or ck.get("format") != FORMAT:
-        raise CheckpointError(f"{p}: not a {FORMAT} checkpoint")
+                              f"expected {fmt} version {VERSION}") from e
+    if not isinstance(ck, dict) or ck.get("format") != fmt:
+        raise CheckpointError(f"{p}: not a {fmt} checkpoint")
     if ck.get("version") != VERSION:
-        raise CheckpointError(f"{p}: {FORMAT} version {ck.get('version')}, this dyngrasp reads "
+        raise CheckpointError(f"{p}: {fmt} version {ck.get('version')}, this dyngrasp reads "
                               f"version {VERSION}")
     try:
-        net = GeometryNet(NetworkShape(**ck["shape"]))
+        net = build(ck["shape"])
         net.load_state_dict(ck["state_dict"])
     except (TypeError, KeyError, RuntimeError) as e:
         raise CheckpointError(f"{p}: weights do not match the network ({e})") from e
     return net.eval(), dict(ck.get("meta", {}))
+
+
+def load_weights(path: str | Path) -> tuple[GeometryNet, dict]:
+    """GeometryNet weights (see `load_checkpoint`)."""
+    return load_checkpoint(path, FORMAT, lambda shape: GeometryNet(NetworkShape(**shape)),
+                           "dyngrasp train geometry")

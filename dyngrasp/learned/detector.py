@@ -10,6 +10,8 @@ import numpy as np
 import torch
 from scipy.spatial import cKDTree
 
+from dyngrasp.association.embedder import Embedder
+from dyngrasp.association.inputs import AssociationInputs, color_groups, pose_rows
 from dyngrasp.config import GripperGeometryConfig, LabelConfig, LearnedDetectorConfig
 from dyngrasp.exceptions import CheckpointError, PerceptionInputError
 from dyngrasp.geometry import grasp_rotations
@@ -24,6 +26,7 @@ from dyngrasp.perception.postprocess import PostProcessor
 
 MIN_POINTS = 16
 POSTPROCESS_NEIGHBOURS = 1024   # cloud points within reach the post-processing looks at (as analytic's)
+COLOR_POINTS = 16   # the paper's K: points of each grasp's colour group
 
 
 def decode(scores: np.ndarray, widths: np.ndarray, stable: np.ndarray, approaches: np.ndarray,
@@ -50,7 +53,9 @@ class LearnedDetector:
 
     def __init__(self, cfg: LearnedDetectorConfig | None = None,
                  gripper: GripperGeometryConfig | None = None, seed: int = 0,
-                 net: GeometryNet | None = None):
+                 net: GeometryNet | None = None, embedder: Embedder | None = None):
+        """embedder: the association network; with it, `get_grasp`'s features are its
+        feature vectors."""
         self.cfg = cfg or LearnedDetectorConfig()
         self.gripper = gripper or GripperGeometryConfig()
         if net is None:
@@ -58,6 +63,8 @@ class LearnedDetector:
         else:
             self.meta = {}
         self.net = net.eval()
+        self.embedder = embedder
+        self.grasp_features = self.net.grasp[-1].in_features
         # A network handed in without a card uses the label recipe's depths.
         self.depths = np.asarray(self.meta.get("depths_m", LabelConfig().depths_m), float)
         if len(self.depths) != self.net.shape.depths:
@@ -75,18 +82,36 @@ class LearnedDetector:
                   approach: np.ndarray | None = None, approach_thresh: float | None = None,
                   region_mask: np.ndarray | None = None, collision_detection: bool = True,
                   max_grasps: int | None = -1) -> tuple[GraspGroup, np.ndarray]:
-        """Grasps (camera frame, best first, NMS'd, centred, collision-checked) and each one's
-        seed feature (for association). Arguments as `AnalyticDetector.get_grasp`: the
-        approach cone limits the views a seed may pick."""
+        """Grasps (camera frame, best first, NMS'd, centred, collision-checked) and one feature
+        row each: the association module's (C = 256) when the detector has an embedder, else
+        the seed feature. Arguments as `AnalyticDetector.get_grasp`: the approach cone limits
+        the views a seed may pick."""
+        gg, inputs = self.detect(points, colors, approach, approach_thresh, region_mask,
+                                 collision_detection, max_grasps)
+        t0 = time.perf_counter()
+        feats = self.embedder(inputs) if self.embedder is not None else inputs.seed
+        if self.embedder is not None:
+            self.last_timing_ms["association"] = 1e3 * (time.perf_counter() - t0) \
+                + self.last_timing_ms.get("association", 0.0)
+        return gg, feats
+
+    def detect(self, points: np.ndarray, colors: np.ndarray | None = None,
+               approach: np.ndarray | None = None, approach_thresh: float | None = None,
+               region_mask: np.ndarray | None = None, collision_detection: bool = True,
+               max_grasps: int | None = -1, dense_grasp: bool = False
+               ) -> tuple[GraspGroup, AssociationInputs]:
+        """As `get_grasp`, with what the association network reads per grasp. dense_grasp:
+        every seed's best grasp, no NMS (the SDK's flag; what association trains on)."""
         points = checked_cloud(points, region_mask, np.float32)
         if len(points) and points[:, 2].min() <= 0:
             raise PerceptionInputError("points must lie in front of the camera (z > 0, camera frame)")
         colors = np.zeros_like(points) if colors is None else np.asarray(colors, np.float32)
         cfg = self.cfg
-        F = self.net.shape.point_features
+        F, k = self.net.shape.point_features, COLOR_POINTS
+        empty = AssociationInputs.empty(F, self.grasp_features, k)
         self.last_timing_ms, self.last_candidates = {}, 0
         if len(points) < MIN_POINTS:
-            return GraspGroup(), np.zeros((0, F))
+            return GraspGroup(), empty
         t0 = time.perf_counter()
         with torch.no_grad():
             enc = encode(self.net, self.camera, points, colors)
@@ -100,7 +125,7 @@ class LearnedDetector:
             self.last_timing_ms = {"network": 1e3 * (t1 - t0), "views_grasps": 0.0, "nms": 0.0,
                                    "collision_centering": 0.0}
             if len(cand) == 0:
-                return GraspGroup(), np.zeros((0, F))
+                return GraspGroup(), empty
             seeds = cand[farthest_points(points[cand], cfg.seeds, self.rng)]
             seed_feats = enc.feats[torch.from_numpy(seeds)]
             views = self.net.views(seed_feats).numpy()
@@ -108,25 +133,29 @@ class LearnedDetector:
                 pref = np.asarray(approach, float) / np.linalg.norm(approach)
                 inside = -self.templates @ pref >= np.cos(approach_thresh)
                 if not inside.any():
-                    return GraspGroup(), np.zeros((0, F))
+                    return GraspGroup(), empty
                 views[:, ~inside] = -np.inf
             approaches = -self.templates[views.argmax(axis=1)]
-            scores, widths, stable, _ = grasp_head(self.net, enc, seeds, approaches)
+            scores, widths, stable, _, hidden = grasp_head(self.net, enc, seeds, approaches)
         stable = torch.sigmoid(stable).numpy() if cfg.stable_score else np.zeros(stable.shape)
         gg, which = decode(scores.numpy(), widths.numpy(), stable, approaches,
                            points[seeds].astype(float), self.depths, self.gripper.height_m,
                            self.gripper.max_width_m, cfg.min_score)
-        feats = seed_feats.numpy()[which]
+        seed_rows, grasp_rows = seed_feats.numpy()[which], hidden.numpy()[which]
         self.last_candidates = len(gg)
         t2 = time.perf_counter()
         self.last_timing_ms["views_grasps"] = 1e3 * (t2 - t1)
         order = np.argsort(-gg.scores, kind="stable")
-        gg, feats = gg[order], feats[order]
-        keep = gg.nms_indices(max_keep=cfg.top_k if max_grasps == -1 else max_grasps)
-        gg, feats = gg[keep], feats[keep]
+        if not dense_grasp:
+            order = order[gg[order].nms_indices(max_keep=cfg.top_k if max_grasps == -1 else max_grasps)]
+        gg, seed_rows, grasp_rows = gg[order], seed_rows[order], grasp_rows[order]
         t3 = time.perf_counter()
         self.last_timing_ms["nms"] = 1e3 * (t3 - t2)
         ok, gg = self.postprocess.keep_mask(gg, points.astype(np.float64),
                                             cKDTree(points), collision_detection)
-        self.last_timing_ms["collision_centering"] = 1e3 * (time.perf_counter() - t3)
-        return gg[ok], feats[ok]
+        gg, seed_rows, grasp_rows = gg[ok], seed_rows[ok], grasp_rows[ok]
+        t4 = time.perf_counter()
+        self.last_timing_ms["collision_centering"] = 1e3 * (t4 - t3)
+        color = color_groups(points, colors, enc.group_idx, enc.group_tree, gg, k)
+        self.last_timing_ms["association"] = 1e3 * (time.perf_counter() - t4)
+        return gg, AssociationInputs(seed_rows, grasp_rows, color, pose_rows(gg))

@@ -114,9 +114,17 @@ class GeometryNet(nn.Module):
         """local (M, K, 3) grouped points in the seed's view frame / GROUP_RADIUS_M,
         group_feats (M, K, group_features) (from `group_in`) -> scores (M, A, D),
         widths (M, A, D) m, stable logits (M, A)."""
+        scores, widths, stable, _ = self.grasps_and_features(local, group_feats, seed_feats)
+        return scores, widths, stable
+
+    def grasps_and_features(self, local: torch.Tensor, group_feats: torch.Tensor,
+                            seed_feats: torch.Tensor):
+        """As `grasps`, plus each seed's grasp feature (M, 256): the grasp MLP's last hidden
+        layer, what the temporal association module reads (the paper's "grasp features")."""
         a, d = self.shape.angles, self.shape.depths
         g = self.group(torch.cat([local, group_feats], 2)).max(dim=1).values
-        out = self.grasp(torch.cat([g, seed_feats], 1))
+        hidden = self.grasp[:-1](torch.cat([g, seed_feats], 1))
+        out = self.grasp[-1](hidden)
         scores = out[:, : a * d].reshape(-1, a, d)
         widths = out[:, a * d: 2 * a * d].reshape(-1, a, d) * 0.1   # learnt in decimetres
-        return scores, widths, out[:, 2 * a * d:]
+        return scores, widths, out[:, 2 * a * d:], hidden

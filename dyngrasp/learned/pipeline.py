@@ -43,11 +43,13 @@ def encode(net: GeometryNet, camera: VirtualCamera, points: np.ndarray, colors: 
 
 def grasp_head(net: GeometryNet, enc: Encoded, seeds: np.ndarray, approaches: np.ndarray):
     """Scores (M, A, D), widths (M, A, D), stable logits (M, A) for seeds (indices) each
-    approaching along approaches (M, 3); and the view frames used (M, 3, 3)."""
+    approaching along approaches (M, 3); the view frames used (M, 3, 3); and the grasp
+    features (M, 256) the association module reads."""
     frames = view_frames(approaches)
     nb, local = cylinder_groups(enc.points, enc.group_idx, enc.points[seeds], frames,
                                 net.shape.group_points, enc.group_tree)
     group_feats = net.group_in(enc.feats[torch.from_numpy(enc.group_idx)])
     gf = group_feats[torch.from_numpy(nb.reshape(-1))].reshape(len(seeds), nb.shape[1], -1)
-    scores, widths, stable = net.grasps(torch.from_numpy(local), gf, enc.feats[torch.from_numpy(seeds)])
-    return scores, widths, stable, frames
+    scores, widths, stable, hidden = net.grasps_and_features(
+        torch.from_numpy(local), gf, enc.feats[torch.from_numpy(seeds)])
+    return scores, widths, stable, frames, hidden

@@ -53,7 +53,7 @@ def frame_losses(net: GeometryNet, data: GeometryDataset, frame: Frame, seeds_n:
         if p.sum() > 0:
             chosen[i] = rng.choice(len(p), p=p / p.sum())
     approaches = -templates(data.views)[chosen]
-    scores, widths, stable, _ = grasp_head(net, enc, seeds, approaches)
+    scores, widths, stable, _, _ = grasp_head(net, enc, seeds, approaches)
     m = np.arange(len(seeds))
     ls = torch.from_numpy(lab.scores[m, chosen])        # (M, A, D)
     lw = torch.from_numpy(lab.widths[m, chosen])

@@ -29,13 +29,17 @@ DETECTORS = ("analytic", "learned")
 
 def make_detector(cfg: PerceptionConfig, name: str, seed: int = 0):
     """The camera-frame detector called `name`: analytic (no training) or learned (the
-    trained geometry module, `cfg.learned.weights`)."""
+    trained geometry module, `cfg.learned.weights`, with the association module's features,
+    `cfg.learned.association_weights`)."""
     if name == "analytic":
         return AnalyticDetector(cfg.analytic, cfg.gripper, seed=seed)
     if name == "learned":
-        from dyngrasp.learned.detector import LearnedDetector  # noqa: PLC0415 - torch is heavy
+        from dyngrasp.association.embedder import Embedder  # noqa: PLC0415 - torch is heavy
+        from dyngrasp.learned.detector import LearnedDetector  # noqa: PLC0415
 
-        return LearnedDetector(cfg.learned, cfg.gripper, seed=seed)
+        w = cfg.learned.association_weights
+        return LearnedDetector(cfg.learned, cfg.gripper, seed=seed,
+                               embedder=Embedder(w) if w else None)
     raise PerceptionInputError(f"detector {name!r}: one of {DETECTORS}")
 
 

@@ -12,7 +12,8 @@ import numpy as np
 
 from dyngrasp.config import CameraConfig, PerceptionConfig
 from dyngrasp.perception.base import PerceptionResult
-from dyngrasp.perception.cloud import cloud_from_rgbd, crop, outside_boxes, voxel_downsample
+from dyngrasp.perception.cloud import (PointCloud, cloud_from_rgbd, crop, outside_boxes,
+                                       voxel_downsample)
 from dyngrasp.perception.detector import make_detector
 from dyngrasp.perception.frame import RGBDFrame
 
@@ -22,7 +23,7 @@ POSE_DIM = 12   # the pose (R row-major, t) closes every grasp's feature row
 class FramePerception:
     """Grasps on whatever lies in the workspace, approaching within a cone about straight down.
     Features per grasp: the detector's (analytic: the mean colour near the grasp; learned: the
-    seed feature), then the pose."""
+    association module's feature vector), then the pose."""
 
     def __init__(self, cfg: PerceptionConfig, camera: CameraConfig, tcp_T_cam: np.ndarray,
                  seed: int = 0, detector: str = "analytic"):
@@ -35,6 +36,26 @@ class FramePerception:
 
     def detect(self, frame: RGBDFrame) -> PerceptionResult:
         t0 = time.perf_counter()
+        cloud, raw_points = self._cloud(frame)
+        t1 = time.perf_counter()
+        grasps, feats = self.detector.get_grasp(cloud.points, cloud.colors, *self.approach(frame))
+        features = np.column_stack([feats, grasps.grasp_group_array[:, 4:16]]) if len(grasps) \
+            else np.zeros((0, feats.shape[1] + POSE_DIM))
+        t2 = time.perf_counter()
+        self.last_stats = {"cloud_ms": 1e3 * (t1 - t0), "detection_ms": 1e3 * (t2 - t1),
+                           "points": float(len(cloud)), "raw_points": float(raw_points)}
+        return PerceptionResult(grasps, features, frame.stamp_ns, frame.base_T_cam.copy(), t2 - t0)
+
+    def approach(self, frame: RGBDFrame) -> tuple[np.ndarray, float]:
+        """The approach cone (camera frame axis, half angle in rad): about straight down."""
+        down_cam = frame.base_T_cam[:3, :3].T @ np.array([0.0, 0.0, -1.0])
+        return down_cam, float(np.radians(self.cfg.approach_thresh_deg))
+
+    def cloud(self, frame: RGBDFrame) -> PointCloud:
+        """The camera-frame cloud the detector is given for this frame."""
+        return self._cloud(frame)[0]
+
+    def _cloud(self, frame: RGBDFrame) -> tuple[PointCloud, int]:
         cloud = cloud_from_rgbd(frame.rgb, frame.depth, frame.K, self.camera.min_range_m,
                                 self.camera.max_range_m)
         cloud = crop(cloud, self.cfg.lims_base, frame.base_T_cam)
@@ -44,14 +65,4 @@ class FramePerception:
         # No sparse-outlier pass here (GraspDetector has one): most returns from under the water
         # drop, and what is left of a fish is sparse enough for the pass to erode it.
         self.last_cloud = cloud.points
-        t1 = time.perf_counter()
-        down_cam = frame.base_T_cam[:3, :3].T @ np.array([0.0, 0.0, -1.0])
-        grasps, feats = self.detector.get_grasp(
-            cloud.points, cloud.colors, approach=down_cam,
-            approach_thresh=np.radians(self.cfg.approach_thresh_deg))
-        features = np.column_stack([feats, grasps.grasp_group_array[:, 4:16]]) if len(grasps) \
-            else np.zeros((0, feats.shape[1] + POSE_DIM))
-        t2 = time.perf_counter()
-        self.last_stats = {"cloud_ms": 1e3 * (t1 - t0), "detection_ms": 1e3 * (t2 - t1),
-                           "points": float(len(cloud)), "raw_points": float(raw_points)}
-        return PerceptionResult(grasps, features, frame.stamp_ns, frame.base_T_cam.copy(), t2 - t0)
+        return cloud, raw_points

@@ -24,8 +24,7 @@ def test_nearest_loses_track_beyond_reach_or_without_grasps():
     assert tr.select(GraspGroup(), np.zeros((0, 2)), prev) is None
 
 
-def test_association_slot_says_what_to_use():
-    with pytest.raises(NotImplementedError, match="--tracker nearest"):
-        make_tracker("association", 0.06)
+def test_trackers_by_name():
+    assert make_tracker("association", 0.06).name == "association+gating"   # gated by default
     with pytest.raises(ValueError, match="unknown tracker"):
         make_tracker("sort", 0.06)

@@ -73,7 +73,7 @@ def test_forward_shapes_and_determinism():
         again = encode(net, VirtualCamera(), pts, cols)
         seeds = np.arange(0, len(pts), 7)
         approaches = np.tile([0.0, 0.0, 1.0], (len(seeds), 1))
-        s, w, st, frames = grasp_head(net, enc, seeds, approaches)
+        s, w, st, frames, _ = grasp_head(net, enc, seeds, approaches)
     assert enc.feats.shape == (len(pts), 64) and enc.objectness.shape == (len(pts), 2)
     assert torch.equal(enc.feats, again.feats)
     assert s.shape == (len(seeds), 12, 5) and w.shape == s.shape and st.shape == (len(seeds), 12)

@@ -1,0 +1,131 @@
+"""Seeded RGB-D sequences over the swimming tank with every fish's true pose: what
+`dyngrasp eval tracking` scores trackers on and what `dyngrasp train association` learns from.
+The arm holds one top-down camera pose per sequence. Truth is for labels and scores only."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Iterator
+
+import numpy as np
+
+from dyngrasp.config import CellConfig
+from dyngrasp.control.ik import DifferentialIK
+from dyngrasp.exceptions import DyngraspError
+from dyngrasp.geometry import inv_T, make_T, top_down_R
+from dyngrasp.perception.frame import RGBDFrame
+from robots.model import RobotModel
+from sim_fish.scene import FISH_SHAPES
+from sim_fish.tank import FishTank, sample_fish_poses
+from sim_fish.truth import FishState
+
+FISH_MARGIN_M = 0.015   # a grasp centre this far outside a fish's box still belongs to it
+
+
+@dataclass(frozen=True)
+class SequenceSpec:
+    """One sequence: crossing puts two identical fish on crossing courses under the camera."""
+
+    seed: int
+    crossing: bool
+    duration_s: float = 6.0
+    rate_hz: float = 10.0
+    camera_height_m: float = 0.35   # camera above the water surface
+
+
+@dataclass(frozen=True)
+class SequenceFrame:
+    frame: RGBDFrame
+    fish: list[FishState]   # at capture
+
+
+def crossing_pair(cfg: CellConfig) -> tuple[int, int]:
+    """Two fish of the same kind (the school cycles through the kinds)."""
+    k = len(FISH_SHAPES)
+    if cfg.sim.fish.count <= k:
+        raise DyngraspError(f"crossing sequences need two fish of one kind: sim.fish.count > {k}")
+    return 0, k
+
+
+def _crossing_poses(cfg: CellConfig, rng: np.random.Generator) -> list[tuple[np.ndarray, float]]:
+    tank = cfg.sim.tank
+    cx, cy = tank.center_xy
+    z = tank.water_z - np.mean(cfg.sim.fish.swim_depth_m)
+    a, b = crossing_pair(cfg)
+    off = rng.uniform(0.015, 0.04)
+    far = sample_fish_poses(cfg, rng)
+    poses = []
+    for i in range(cfg.sim.fish.count):
+        if i == a:
+            poses.append((np.array([cx - 0.1, cy - off, z]), rng.uniform(-0.15, 0.15)))
+        elif i == b:
+            poses.append((np.array([cx + 0.1, cy + off, z]), np.pi + rng.uniform(-0.15, 0.15)))
+        else:   # the others keep to the tank's far ends, out of the camera's view
+            p, yaw = far[i]
+            end = np.sign(p[1] - cy) or 1.0
+            y = cy + end * (tank.size_xy[1] / 2 - cfg.sim.fish.wall_margin_m - 0.02)
+            poses.append((np.array([p[0], y, z]), yaw))
+    return poses
+
+
+def _hold_camera(tank: FishTank, robot: RobotModel, xy: np.ndarray, height_m: float,
+                 yaw: float) -> None:
+    """Put the arm where its camera looks straight down from height_m above the water at xy."""
+    cfg = tank.cfg
+    tcp_T_cam = robot.tcp_T_cam
+    world_T_cam = make_T(top_down_R(yaw), [xy[0], xy[1], cfg.sim.tank.water_z + height_m])
+    target = world_T_cam @ inv_T(tcp_T_cam)
+    q_ready = np.array(cfg.robot.q_ready)
+    res = DifferentialIK(robot, cfg.ik).solve_with_restarts(target, q_ready,
+                                                            np.random.default_rng(tank.seed))
+    if not res.converged:
+        raise DyngraspError(f"no arm pose puts the camera {height_m} m over {xy.tolist()}")
+    tank.arm.set_state(res.q)
+
+
+def fish_sequence(cfg: CellConfig, spec: SequenceSpec) -> Iterator[SequenceFrame]:
+    """Frames at spec.rate_hz for spec.duration_s; the tank is built from spec.seed."""
+    rng = np.random.default_rng(spec.seed)
+    poses = _crossing_poses(cfg, rng) if spec.crossing else None
+    tank = FishTank(cfg, seed=spec.seed, fish_poses=poses)
+    robot = RobotModel(cfg.robot)
+    try:
+        look = np.array(cfg.sim.tank.center_xy) + (0 if spec.crossing else rng.uniform(-0.08, 0.08, 2))
+        _hold_camera(tank, robot, look, spec.camera_height_m, rng.uniform(-np.pi, np.pi))
+        tank.step(1)
+        if spec.crossing:   # hold both courses until they have crossed
+            s, vmax = tank.school, cfg.sim.fish.max_speed_mps * cfg.sim.fish.speed_scale
+            for i, (_, yaw) in zip(crossing_pair(cfg), (poses[j] for j in crossing_pair(cfg))):
+                s.yaw_des[i], s.speed_des[i] = yaw, rng.uniform(0.5, 0.8) * vmax
+                s.next_change_s[i] = 0.2 / s.speed_des[i] + 0.3
+        steps = max(1, round(1.0 / (spec.rate_hz * tank.dt_s)))
+        for _ in range(int(round(spec.duration_s * spec.rate_hz))):
+            tank.step(steps)
+            yield SequenceFrame(tank.capture(), tank.truth.fish())
+    finally:
+        tank.close()
+
+
+def fish_of(points_world: np.ndarray, fish: list[FishState],
+            margin_m: float = FISH_MARGIN_M) -> np.ndarray:
+    """(N,) the fish each point lies on (inside its box grown by margin_m), -1 for none;
+    the nearest centre wins where boxes overlap."""
+    out = np.full(len(points_world), -1)
+    best = np.full(len(points_world), np.inf)
+    for f in fish:
+        local = (points_world - f.world_T_fish[:3, 3]) @ f.world_T_fish[:3, :3]
+        inside = (np.abs(local) <= np.asarray(f.half_size) + margin_m).all(axis=1)
+        d = np.linalg.norm(local, axis=1)
+        take = inside & (d < best)
+        out[take], best[take] = f.fish_id, d[take]
+    return out
+
+
+def fish_T_points(poses_world: np.ndarray, ids: np.ndarray, fish: list[FishState]) -> np.ndarray:
+    """(N, 4, 4) poses moved into the frame of the fish each one lies on (identity for none)."""
+    out = np.tile(np.eye(4), (len(ids), 1, 1))
+    by_id = {f.fish_id: inv_T(f.world_T_fish) for f in fish}
+    for n, i in enumerate(ids):
+        if i >= 0:
+            out[n] = by_id[int(i)] @ poses_world[n]
+    return out

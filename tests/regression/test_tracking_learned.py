@@ -1,0 +1,31 @@
+"""Regression: the real perception + association path (learned geometry module, association
+features, Algorithm 1's controller) on fixed-seed swimming and crossing-pair sequences."""
+
+import pytest
+
+from dyngrasp.config import CellConfig
+from dyngrasp.eval.tracking import TRACKERS, run_tracking
+
+pytestmark = pytest.mark.regression
+
+
+@pytest.fixture(scope="module")
+def result():
+    # Sequence 0: the school; sequence 1: two identical fish crossing under the camera.
+    return run_tracking(CellConfig(), sequences=2, seed=0, duration_s=4.0, progress=False)
+
+
+def test_report_has_the_documented_keys(result):
+    assert set(result["trackers"]) == set(TRACKERS)
+    for t in result["trackers"].values():
+        assert {"accuracy", "switches_per_min", "mean_track_length_s"} <= set(t)
+        assert 0.0 <= t["accuracy"] <= 1.0 and t["picked_frames"] > 0
+    assert result["sequences"] == 2 and result["seed"] == 0 and result["frames"] == 80
+
+
+def test_gated_association_stays_on_its_fish(result):
+    gated, nearest = result["trackers"]["association+gating"], result["trackers"]["nearest"]
+    # Measured on these seeds: no switch, 0.9+ of the picks on the starting fish.
+    assert gated["switches"] <= nearest["switches"]
+    assert gated["same_fish"] >= 0.8
+    assert result["association_ms_median"] < 20   # a runaway, not a speed target
