@@ -10,7 +10,8 @@ import pytest
 from dyngrasp.cli import build_parser
 
 COMMANDS = [["bench", "motion"], ["bench", "perception"], ["bench", "service"], ["bench", "labels"],
-            ["eval", "catch"], ["eval", "grasps"], ["data", "generate"], ["train", "geometry"],
+            ["eval", "catch"], ["eval", "grasps"], ["eval", "tracking"], ["data", "generate"],
+            ["train", "geometry"], ["train", "association"],
             ["docs", "config"], ["demo"], ["sim"], ["perceive"], ["control"], ["router"], ["echo"], ["status"],
             ["call"]]
 
@@ -30,6 +31,21 @@ def test_sim_viewer_without_a_display_is_a_clear_error():
                            "tcp/127.0.0.1:7"], capture_output=True, text=True, env=env, timeout=60)
     assert done.returncode == 2
     assert "needs a display" in done.stderr and "Traceback" not in done.stderr
+
+
+def test_association_tracker_without_learned_perception_is_a_clear_error():
+    done = subprocess.run([sys.executable, "-m", "dyngrasp.cli", "eval", "catch", "--tracker",
+                           "association", "--episodes", "1"], capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 2
+    assert "perception: learned" in done.stderr and "Traceback" not in done.stderr
+
+
+def test_eval_tracking_with_an_unknown_tracker_is_a_clear_error():
+    done = subprocess.run([sys.executable, "-m", "dyngrasp.cli", "eval", "tracking", "--trackers",
+                           "nearest,sort"], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2
+    assert "unknown ['sort']" in done.stderr and "Traceback" not in done.stderr
 
 
 def test_eval_grasps_with_a_missing_mesh_folder_is_a_clear_error(tmp_path):

@@ -76,8 +76,10 @@ def fish_sets(cfg: CellConfig, count: int, duration_s: float, detector: LearnedD
     bar = tqdm(total=count, desc="fish sequences", disable=not progress, unit="seq")
     for k in range(count):
         rng = np.random.default_rng(FISH_SEED_BASE + k)
+        start = float(rng.uniform(0.05, 0.4))
+        end = float(rng.uniform(0.03, start)) if k % 3 else None   # two in three approach
         spec = SequenceSpec(FISH_SEED_BASE + k, crossing=bool(k % 2), duration_s=duration_s,
-                            camera_height_m=float(rng.uniform(0.12, 0.45)))
+                            tcp_height_m=start, end_height_m=end)
         first = offset + len(sets)
         for sf in fish_sequence(cfg, spec):
             cloud = perception.cloud(sf.frame)

@@ -1,12 +1,14 @@
 """Seeded RGB-D sequences over the swimming tank with every fish's true pose: what
 `dyngrasp eval tracking` scores trackers on and what `dyngrasp train association` learns from.
-The arm holds one top-down camera pose per sequence. Truth is for labels and scores only."""
+The gripper points straight down over the water, held or moving down as on an approach.
+Truth is for labels and scores only."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import Iterator
 
+import mujoco
 import numpy as np
 
 from dyngrasp.config import CellConfig
@@ -24,13 +26,17 @@ FISH_MARGIN_M = 0.015   # a grasp centre this far outside a fish's box still bel
 
 @dataclass(frozen=True)
 class SequenceSpec:
-    """One sequence: crossing puts two identical fish on crossing courses under the camera."""
+    """One sequence: crossing puts two identical fish on crossing courses under the camera.
+    The gripper points straight down, its TCP tcp_height_m above the water, then moves
+    linearly to end_height_m (None: stays), as on an approach; the wrist camera looks
+    where the TCP points, from its mount."""
 
     seed: int
     crossing: bool
     duration_s: float = 6.0
     rate_hz: float = 10.0
-    camera_height_m: float = 0.35   # camera above the water surface
+    tcp_height_m: float = 0.3
+    end_height_m: float | None = None
 
 
 @dataclass(frozen=True)
@@ -68,19 +74,22 @@ def _crossing_poses(cfg: CellConfig, rng: np.random.Generator) -> list[tuple[np.
     return poses
 
 
-def _hold_camera(tank: FishTank, robot: RobotModel, xy: np.ndarray, height_m: float,
-                 yaw: float) -> None:
-    """Put the arm where its camera looks straight down from height_m above the water at xy."""
-    cfg = tank.cfg
-    tcp_T_cam = robot.tcp_T_cam
-    world_T_cam = make_T(top_down_R(yaw), [xy[0], xy[1], cfg.sim.tank.water_z + height_m])
-    target = world_T_cam @ inv_T(tcp_T_cam)
-    q_ready = np.array(cfg.robot.q_ready)
-    res = DifferentialIK(robot, cfg.ik).solve_with_restarts(target, q_ready,
-                                                            np.random.default_rng(tank.seed))
-    if not res.converged:
-        raise DyngraspError(f"no arm pose puts the camera {height_m} m over {xy.tolist()}")
-    tank.arm.set_state(res.q)
+class _ArmHolder:
+    """Puts the arm where the gripper points straight down from a height above the water."""
+
+    def __init__(self, tank: FishTank, robot: RobotModel, seed: int):
+        self.tank, self.robot = tank, robot
+        self.ik = DifferentialIK(robot, tank.cfg.ik)
+        self.rng = np.random.default_rng(seed)
+        self.q = np.array(tank.cfg.robot.q_ready)
+
+    def place(self, xy: np.ndarray, height_m: float, yaw: float) -> None:
+        target = make_T(top_down_R(yaw), [xy[0], xy[1], self.tank.cfg.sim.tank.water_z + height_m])
+        res = self.ik.solve_with_restarts(target, self.q, self.rng)
+        if not res.converged:
+            raise DyngraspError(f"no arm pose puts the TCP {height_m} m over {xy.tolist()}")
+        self.q = res.q
+        self.tank.arm.set_state(res.q)
 
 
 def fish_sequence(cfg: CellConfig, spec: SequenceSpec) -> Iterator[SequenceFrame]:
@@ -91,16 +100,23 @@ def fish_sequence(cfg: CellConfig, spec: SequenceSpec) -> Iterator[SequenceFrame
     robot = RobotModel(cfg.robot)
     try:
         look = np.array(cfg.sim.tank.center_xy) + (0 if spec.crossing else rng.uniform(-0.08, 0.08, 2))
-        _hold_camera(tank, robot, look, spec.camera_height_m, rng.uniform(-np.pi, np.pi))
+        yaw = rng.uniform(-np.pi, np.pi)
+        arm = _ArmHolder(tank, robot, spec.seed)
+        arm.place(look, spec.tcp_height_m, yaw)
         tank.step(1)
         if spec.crossing:   # hold both courses until they have crossed
             s, vmax = tank.school, cfg.sim.fish.max_speed_mps * cfg.sim.fish.speed_scale
-            for i, (_, yaw) in zip(crossing_pair(cfg), (poses[j] for j in crossing_pair(cfg))):
-                s.yaw_des[i], s.speed_des[i] = yaw, rng.uniform(0.5, 0.8) * vmax
+            for i in crossing_pair(cfg):
+                s.yaw_des[i], s.speed_des[i] = poses[i][1], rng.uniform(0.5, 0.8) * vmax
                 s.next_change_s[i] = 0.2 / s.speed_des[i] + 0.3
         steps = max(1, round(1.0 / (spec.rate_hz * tank.dt_s)))
-        for _ in range(int(round(spec.duration_s * spec.rate_hz))):
+        n = int(round(spec.duration_s * spec.rate_hz))
+        for k in range(n):
             tank.step(steps)
+            if spec.end_height_m is not None:
+                h = spec.tcp_height_m + (spec.end_height_m - spec.tcp_height_m) * (k + 1) / n
+                arm.place(look, h, yaw)
+                mujoco.mj_forward(tank.model, tank.data)   # the camera follows before capture
             yield SequenceFrame(tank.capture(), tank.truth.fish())
     finally:
         tank.close()

@@ -1,9 +1,11 @@
 """`dyngrasp eval tracking`: trackers on the same learned perception over seeded sequences of
-swimming fish, half of them two identical fish crossing close under the camera.
+swimming fish: approaches (the gripper going down over the school) and two identical fish
+crossing close under the camera.
 
-Each tracker runs inside Algorithm 1's own controller (the camera held high, so it never
-triggers): the track starts on the best grasp and continues through `Tracker.select` with the
-predictor's expected position, as in a catch. Truth scores it (never shown to the trackers):
+Each tracker runs inside Algorithm 1's own controller (told the TCP is a metre higher than it
+is, so it never triggers; the sequence moves the arm): the track starts on the best grasp and
+continues through `Tracker.select` with the predictor's expected position, as in a catch.
+Truth scores it (never shown to the trackers):
 
 - accuracy: of the frames a tracker picked a grasp, the share on the fish the track started on
   and within `tolerance` of the starting grasp, in that fish's frame (same_fish: on that fish);
@@ -28,6 +30,8 @@ from dyngrasp.perception.frame_perception import FramePerception
 from robots.model import RobotModel
 
 TRACKERS = ("association", "association+gating", "nearest")
+APPROACH_END_M = 0.05
+NO_TRIGGER_M = 1.0
 TOLERANCE_M = 0.03
 TOLERANCE_DEG = 45.0
 
@@ -126,13 +130,17 @@ def run_tracking(cfg: CellConfig, sequences: int, seed: int, duration_s: float,
     t0 = time.perf_counter()
     bar = tqdm(total=sequences, desc="tracking sequences", unit="seq", disable=not progress)
     for k in range(sequences):
-        spec = SequenceSpec(seed * 1000 + k, crossing=bool(k % 2), duration_s=duration_s)
+        crossing = bool(k % 2)
+        # The others: an approach, the gripper going down from 30 to 5 cm above the water.
+        spec = SequenceSpec(seed * 1000 + k, crossing=crossing, duration_s=duration_s,
+                            end_height_m=None if crossing else APPROACH_END_M)
         scorers = {t: _Scorer(cells[t], robot, scores[t], spec.crossing) for t in trackers}
         stamp = 0.0
         for sf in fish_sequence(cfg, spec):
             result = perception.detect(sf.frame)
             assoc_ms.append(perception.detector.last_timing_ms.get("association", 0.0))
             base_T_tcp = sf.frame.base_T_cam @ inv_T(robot.tcp_T_cam)
+            base_T_tcp[2, 3] += NO_TRIGGER_M   # the controller never sees the TCP near a grasp
             for s in scorers.values():
                 s.frame(result, sf.fish, base_T_tcp)
             stamp, frames = result.stamp_ns * 1e-9, frames + 1

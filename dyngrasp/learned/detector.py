@@ -65,6 +65,12 @@ class LearnedDetector:
         self.net = net.eval()
         self.embedder = embedder
         self.grasp_features = self.net.grasp[-1].in_features
+        if embedder is not None and (embedder.shape.seed_features, embedder.shape.grasp_features) \
+                != (self.net.shape.point_features, self.grasp_features):
+            raise CheckpointError(f"{self.cfg.association_weights}: association weights for "
+                                  f"{embedder.shape.seed_features} + {embedder.shape.grasp_features} "
+                                  f"features, the geometry module gives {self.net.shape.point_features}"
+                                  f" + {self.grasp_features}")
         # A network handed in without a card uses the label recipe's depths.
         self.depths = np.asarray(self.meta.get("depths_m", LabelConfig().depths_m), float)
         if len(self.depths) != self.net.shape.depths:
@@ -88,11 +94,13 @@ class LearnedDetector:
         the views a seed may pick."""
         gg, inputs = self.detect(points, colors, approach, approach_thresh, region_mask,
                                  collision_detection, max_grasps)
+        if self.embedder is None:
+            return gg, inputs.seed
         t0 = time.perf_counter()
-        feats = self.embedder(inputs) if self.embedder is not None else inputs.seed
-        if self.embedder is not None:
-            self.last_timing_ms["association"] = 1e3 * (time.perf_counter() - t0) \
-                + self.last_timing_ms.get("association", 0.0)
+        feats = self.embedder(inputs)
+        # Colour grouping (in detect) and the network: what association adds to a frame.
+        self.last_timing_ms["association"] = self.last_timing_ms.get("association", 0.0) \
+            + 1e3 * (time.perf_counter() - t0)
         return gg, feats
 
     def detect(self, points: np.ndarray, colors: np.ndarray | None = None,

@@ -106,6 +106,15 @@ def test_network_rows_are_unit_and_checkpoints_round_trip(tmp_path):
         load_association(tmp_path / "missing.pt")
 
 
+def test_association_weights_for_another_geometry_module_are_refused():
+    from dyngrasp.learned.detector import LearnedDetector
+    from dyngrasp.learned.network import GeometryNet, NetworkShape
+
+    other = Embedder(net=AssociationNet(AssociationShape(seed_features=32, hidden=32, out=16)))
+    with pytest.raises(CheckpointError, match="32 \\+ 256 features.*gives 64 \\+ 256"):
+        LearnedDetector(net=GeometryNet(NetworkShape()), embedder=other)
+
+
 # --- the tracker ------------------------------------------------------------------------------
 
 def _grasps(points):
