@@ -84,8 +84,7 @@ def fish_sets(cfg: CellConfig, count: int, duration_s: float, detector: LearnedD
         for sf in fish_sequence(cfg, spec):
             cloud = perception.cloud(sf.frame)
             if len(cloud) < 16:
-                x, gg = AssociationInputs.empty(), None
-                sets.append(GraspSet(x, np.zeros(0, np.int64), np.zeros((0, 4, 4))))
+                sets.append(GraspSet(AssociationInputs.empty(), np.zeros(0, np.int64), np.zeros((0, 4, 4))))
                 continue
             gg, x = _dense(detector, cloud.points, cloud.colors, *perception.approach(sf.frame))
             world_T_g = sf.frame.base_T_cam[None] @ gg.poses() if len(gg) else np.zeros((0, 4, 4))

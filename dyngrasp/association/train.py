@@ -23,7 +23,7 @@ from dyngrasp.association.inputs import AssociationInputs
 from dyngrasp.association.loss import correspondence, supervised_contrastive
 from dyngrasp.association.network import AssociationNet, AssociationShape
 from dyngrasp.config import AssociationTrainConfig, CellConfig
-from dyngrasp.learned.checkpoint import save_weights
+from dyngrasp.learned.checkpoint import resume_training, save_training_state, save_weights
 
 PAIR_KEYS = ("data", "geometry_weights", "fish_sequences", "fish_duration_s", "seed")
 
@@ -144,17 +144,9 @@ def train(cfg: AssociationTrainConfig, cell: CellConfig | None = None, progress:
                                           grasp_features=ps.sets[0].inputs.grasp.shape[1]))
     opt = torch.optim.Adam(net.parameters(), lr=cfg.lr)
     sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda s: max(1 - s / cfg.steps, 0.0) ** cfg.poly_power)
-    step, last = 0, out / "last.pt"
-    rng = np.random.default_rng(cfg.seed)
-    if last.exists():
-        ck = torch.load(last, map_location="cpu", weights_only=False)
-        net.load_state_dict(ck["net"])
-        opt.load_state_dict(ck["opt"])
-        sched.load_state_dict(ck["sched"])
-        step = int(ck["step"])
-        rng = np.random.default_rng([cfg.seed, step])
-        if progress:
-            print(f"resuming {last} at step {step}", flush=True)
+    last = out / "last.pt"
+    step = resume_training(last, net, opt, sched, progress)
+    rng = np.random.default_rng([cfg.seed, step]) if step else np.random.default_rng(cfg.seed)
     log = (out / "metrics.jsonl").open("a")
     t0, running, n, metrics = time.perf_counter(), 0.0, 0, {}
     net.train()
@@ -177,9 +169,7 @@ def train(cfg: AssociationTrainConfig, cell: CellConfig | None = None, progress:
             running, n = 0.0, 0
             if step % cfg.checkpoint_every == 0 or step == cfg.steps:
                 metrics.update({f"val_{k}": v for k, v in evaluate(net, ps, val, cfg).items()})
-                torch.save({"net": net.state_dict(), "opt": opt.state_dict(),
-                            "sched": sched.state_dict(), "step": step}, out / "last.tmp")
-                (out / "last.tmp").replace(last)
+                save_training_state(last, net, opt, sched, step)
             log.write(json.dumps(metrics) + "\n")
             log.flush()
             if progress:

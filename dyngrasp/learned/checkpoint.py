@@ -66,3 +66,25 @@ def load_weights(path: str | Path) -> tuple[GeometryNet, dict]:
     """GeometryNet weights (see `load_checkpoint`)."""
     return load_checkpoint(path, FORMAT, lambda shape: GeometryNet(NetworkShape(**shape)),
                            "dyngrasp train geometry")
+
+
+def save_training_state(path: Path, net: nn.Module, opt, sched, step: int) -> None:
+    """What a run needs to resume (network, optimiser, schedule, step), written atomically."""
+    tmp = Path(path).with_suffix(".tmp")
+    torch.save({"net": net.state_dict(), "opt": opt.state_dict(), "sched": sched.state_dict(),
+                "step": step}, tmp)
+    tmp.replace(path)
+
+
+def resume_training(path: Path, net: nn.Module, opt, sched, progress: bool) -> int:
+    """Loads `save_training_state`'s file into the run when it exists; the step reached (0: none)."""
+    path = Path(path)
+    if not path.exists():
+        return 0
+    ck = torch.load(path, map_location="cpu", weights_only=False)
+    net.load_state_dict(ck["net"])
+    opt.load_state_dict(ck["opt"])
+    sched.load_state_dict(ck["sched"])
+    if progress:
+        print(f"resuming {path} at step {ck['step']}", flush=True)
+    return int(ck["step"])

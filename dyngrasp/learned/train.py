@@ -19,7 +19,7 @@ import torch
 import torch.nn.functional as F
 
 from dyngrasp.config import GeometryTrainConfig
-from dyngrasp.learned.checkpoint import save_weights
+from dyngrasp.learned.checkpoint import resume_training, save_training_state, save_weights
 from dyngrasp.learned.dataset import Frame, GeometryDataset
 from dyngrasp.learned.network import GeometryNet, NetworkShape
 from dyngrasp.learned.pipeline import encode, grasp_head, templates
@@ -104,17 +104,10 @@ def train(cfg: GeometryTrainConfig, progress: bool = True, export: Path | None =
     order = rng.permutation(len(data.frames))
     val = order[: min(cfg.validation_frames, len(order) - 1)].tolist()
     train_frames = order[len(val):]
-    step = 0
     last = out / "last.pt"
-    if last.exists():
-        ck = torch.load(last, map_location="cpu", weights_only=False)
-        net.load_state_dict(ck["net"])
-        opt.load_state_dict(ck["opt"])
-        sched.load_state_dict(ck["sched"])
-        step = int(ck["step"])
+    step = resume_training(last, net, opt, sched, progress)
+    if step:
         rng = np.random.default_rng([cfg.seed, step])
-        if progress:
-            print(f"resuming {last} at step {step}", flush=True)
     log = (out / "metrics.jsonl").open("a")
     t0 = time.perf_counter()
     running: dict[str, float] = {}
@@ -140,9 +133,7 @@ def train(cfg: GeometryTrainConfig, progress: bool = True, export: Path | None =
             running = {}
             if step % cfg.checkpoint_every == 0 or step == cfg.steps:
                 metrics.update({f"val_{k}": v for k, v in evaluate(net, data, val, cfg.seeds, camera).items()})
-                torch.save({"net": net.state_dict(), "opt": opt.state_dict(), "sched": sched.state_dict(),
-                            "step": step}, out / "last.tmp")
-                (out / "last.tmp").replace(last)
+                save_training_state(last, net, opt, sched, step)
             log.write(json.dumps(metrics) + "\n")
             log.flush()
             if progress:

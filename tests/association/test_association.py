@@ -187,3 +187,20 @@ def test_tracker_state_across_frames_lost_target_and_reinitialisation():
 def test_association_needs_learned_perception():
     with pytest.raises(ValueError, match="perception: learned"):
         ControllerConfig(tracker="association")
+
+
+# --- training ---------------------------------------------------------------------------------
+
+def test_training_on_a_fish_sequence_runs_resumes_and_exports(tmp_path):
+    from dyngrasp.association.train import train
+    from dyngrasp.config import AssociationTrainConfig
+
+    cfg = AssociationTrainConfig(data=None, fish_sequences=1, fish_duration_s=1.0, out=str(tmp_path / "run"),
+                                 steps=10, log_every=5, checkpoint_every=10, validation_pairs=2)
+    metrics = train(cfg, progress=False, export=tmp_path / "a.pt")
+    assert metrics["step"] == 10 and np.isfinite(metrics["train_loss"])
+    assert (tmp_path / "run" / "pairs.npz").exists() and metrics["val_fish_anchors"] > 0
+    net, meta = load_association(tmp_path / "a.pt")
+    assert meta["pairs"] > 0 and net.shape.out == 256
+    again = train(cfg.model_copy(update={"steps": 12}), progress=False)   # resumes at step 10
+    assert again["step"] == 12
