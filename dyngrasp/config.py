@@ -486,6 +486,13 @@ class CellConfig(_Section):
     perception: PerceptionConfig = PerceptionConfig()
     service: ServiceConfig = ServiceConfig()
 
+    @model_validator(mode="after")
+    def _association_has_weights(self) -> CellConfig:
+        if self.controller.tracker == "association" and not self.perception.learned.association_weights:
+            raise ValueError("controller.tracker: association needs "
+                             "perception.learned.association_weights (the feature vectors it compares)")
+        return self
+
 
 def _format_errors(source: str, err: ValidationError) -> str:
     lines = []

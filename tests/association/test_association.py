@@ -184,9 +184,16 @@ def test_tracker_state_across_frames_lost_target_and_reinitialisation():
     assert c.state is State.TRACKING and np.allclose(tracker.feature, e[3])
 
 
-def test_association_needs_learned_perception():
+def test_association_needs_learned_perception_and_its_weights():
+    from dyngrasp.config import parse_config
+    from dyngrasp.exceptions import ConfigError
+
     with pytest.raises(ValueError, match="perception: learned"):
         ControllerConfig(tracker="association")
+    cell = {"controller": {"perception": "learned", "tracker": "association"},
+            "perception": {"learned": {"association_weights": None}}}
+    with pytest.raises(ConfigError, match="association_weights"):
+        parse_config(cell, source="test")
 
 
 # --- training ---------------------------------------------------------------------------------
