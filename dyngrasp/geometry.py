@@ -40,6 +40,15 @@ def rot_x(angle_rad: float) -> np.ndarray:
     return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
 
 
+def in_own_frames(a_T_poses: np.ndarray, ids: np.ndarray, a_T_frames: np.ndarray) -> np.ndarray:
+    """(N, 4, 4) each pose moved into frame ids[n] of a_T_frames (K, 4, 4); identity where
+    ids[n] < 0 (on no frame)."""
+    out = np.tile(np.eye(4), (len(ids), 1, 1))
+    on = np.asarray(ids) >= 0
+    out[on] = np.linalg.inv(a_T_frames)[np.asarray(ids)[on]] @ a_T_poses[on]
+    return out
+
+
 def rotation_angle(R_a: np.ndarray, R_b: np.ndarray) -> float:
     """Angle (rad) of the relative rotation R_a^T R_b."""
     cos = (np.trace(R_a.T @ R_b) - 1.0) / 2.0

@@ -79,6 +79,10 @@ class GraspGroup:
     def object_ids(self) -> np.ndarray:
         return self.grasp_group_array[:, 16].astype(int)
 
+    def pose_params(self) -> np.ndarray:
+        """(N, 12) R row-major then t: the pose part of graspnetAPI's row."""
+        return self.grasp_group_array[:, 4:16]
+
     def poses(self) -> np.ndarray:
         """(N, 4, 4) grasp poses in the frame the group is expressed in."""
         T = np.tile(np.eye(4), (len(self), 1, 1))

@@ -17,7 +17,7 @@ from tqdm import tqdm
 from dyngrasp.association.inputs import AssociationInputs
 from dyngrasp.config import AssociationTrainConfig, CellConfig
 from dyngrasp.eval.fish_sequences import SequenceSpec, fish_of, fish_sequence, fish_T_points
-from dyngrasp.geometry import inv_T
+from dyngrasp.geometry import in_own_frames, inv_T
 from dyngrasp.learned.dataset import GeometryDataset
 from dyngrasp.learned.detector import LearnedDetector
 from dyngrasp.perception.frame_perception import FramePerception
@@ -53,15 +53,9 @@ def static_sets(data: GeometryDataset, detector: LearnedDetector, progress: bool
     frames = data.frames
     for i, f in enumerate(tqdm(frames, desc="static views", disable=not progress, unit="frame")):
         gg, x = _dense(detector, f.points, f.colors)
-        _, nearest = cKDTree(f.points).query(gg.translations) if len(gg) else (None, np.zeros(0, int))
-        obj = f.obj[nearest] if len(gg) else np.zeros(0, int)
-        scene = data.scenes[f.scene]
-        world_T_g = inv_T(f.cam_T_world)[None] @ gg.poses() if len(gg) else np.zeros((0, 4, 4))
-        T = np.tile(np.eye(4), (len(gg), 1, 1))
-        for n, o in enumerate(obj):
-            if o >= 0:
-                T[n] = inv_T(scene.world_T_obj[o]) @ world_T_g[n]
-        sets.append(GraspSet(x, obj.astype(np.int64), T))
+        obj = f.obj[cKDTree(f.points).query(gg.translations)[1]].astype(np.int64)
+        world_T_g = inv_T(f.cam_T_world)[None] @ gg.poses()
+        sets.append(GraspSet(x, obj, in_own_frames(world_T_g, obj, data.scenes[f.scene].world_T_obj)))
         if i % 2 == 1 and frames[i - 1].scene == f.scene:
             pairs.append((i - 1, i))
     return sets, pairs
@@ -87,7 +81,7 @@ def fish_sets(cfg: CellConfig, count: int, duration_s: float, detector: LearnedD
                 sets.append(GraspSet(AssociationInputs.empty(), np.zeros(0, np.int64), np.zeros((0, 4, 4))))
                 continue
             gg, x = _dense(detector, cloud.points, cloud.colors, *perception.approach(sf.frame))
-            world_T_g = sf.frame.base_T_cam[None] @ gg.poses() if len(gg) else np.zeros((0, 4, 4))
+            world_T_g = sf.frame.base_T_cam[None] @ gg.poses()
             ids = fish_of(world_T_g[:, :3, 3], sf.fish)
             sets.append(GraspSet(x, ids.astype(np.int64), fish_T_points(world_T_g, ids, sf.fish)))
         n = offset + len(sets)

@@ -37,7 +37,7 @@ class AssociationInputs:
 
 def pose_rows(grasps: GraspGroup) -> np.ndarray:
     """(M, 12) R row-major then t, float32."""
-    return grasps.grasp_group_array[:, 4:16].astype(np.float32)
+    return grasps.pose_params().astype(np.float32)
 
 
 def color_groups(points: np.ndarray, colors: np.ndarray, group_idx: np.ndarray,

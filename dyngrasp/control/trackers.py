@@ -10,8 +10,8 @@ import numpy as np
 from dyngrasp.config import AssociationTrackerConfig
 from dyngrasp.exceptions import DyngraspError
 from dyngrasp.grasp import GraspGroup
+from dyngrasp.perception.base import POSE_DIM
 
-POSE_DIM = 12   # every feature row ends with the grasp's pose (perception/frame_perception.py)
 
 
 class Tracker(Protocol):
@@ -71,19 +71,23 @@ class AssociationTracker:
 
     def correspondence(self, features: np.ndarray) -> np.ndarray:
         """(N,) cosine correspondence of each row with the buffered target feature."""
+        return self._unit_rows(features) @ self.feature
+
+    def _unit_rows(self, features: np.ndarray) -> np.ndarray:
         if self.feature is None:
             raise DyngraspError("AssociationTracker.select before start: no target feature")
         f = _embedding(features)
         if f.shape[1] != len(self.feature):
             raise DyngraspError(f"feature rows of {f.shape[1] + POSE_DIM} columns, the target's "
                                 f"had {len(self.feature) + POSE_DIM}: perception changed mid-track")
-        return (f @ self.feature) / np.maximum(np.linalg.norm(f, axis=1), 1e-12)
+        return f / np.maximum(np.linalg.norm(f, axis=1, keepdims=True), 1e-12)
 
     def select(self, grasps_base: GraspGroup, features: np.ndarray,
                previous_base_T_grasp: np.ndarray) -> int | None:
         if len(grasps_base) == 0:
             return None
-        s = self.correspondence(features)
+        unit = self._unit_rows(features)
+        s = unit @ self.feature
         if self.cfg.gate:
             far = np.linalg.norm(grasps_base.translations - previous_base_T_grasp[:3, 3], axis=1) \
                 > self.cfg.gate_m
@@ -92,7 +96,7 @@ class AssociationTracker:
         self.last_similarity = float(s[best])
         if not s[best] >= self.cfg.min_similarity:
             return None
-        self.feature = _unit(_embedding(features[best:best + 1])[0])
+        self.feature = unit[best]
         return best
 
 

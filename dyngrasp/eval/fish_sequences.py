@@ -14,7 +14,7 @@ import numpy as np
 from dyngrasp.config import CellConfig
 from dyngrasp.control.ik import DifferentialIK
 from dyngrasp.exceptions import DyngraspError
-from dyngrasp.geometry import inv_T, make_T, top_down_R
+from dyngrasp.geometry import in_own_frames, make_T, top_down_R
 from dyngrasp.perception.frame import RGBDFrame
 from robots.model import RobotModel
 from sim_fish.scene import FISH_SHAPES
@@ -78,7 +78,7 @@ class _ArmHolder:
     """Puts the arm where the gripper points straight down from a height above the water."""
 
     def __init__(self, tank: FishTank, robot: RobotModel, seed: int):
-        self.tank, self.robot = tank, robot
+        self.tank = tank
         self.ik = DifferentialIK(robot, tank.cfg.ik)
         self.rng = np.random.default_rng(seed)
         self.q = np.array(tank.cfg.robot.q_ready)
@@ -139,9 +139,7 @@ def fish_of(points_world: np.ndarray, fish: list[FishState],
 
 def fish_T_points(poses_world: np.ndarray, ids: np.ndarray, fish: list[FishState]) -> np.ndarray:
     """(N, 4, 4) poses moved into the frame of the fish each one lies on (identity for none)."""
-    out = np.tile(np.eye(4), (len(ids), 1, 1))
-    by_id = {f.fish_id: inv_T(f.world_T_fish) for f in fish}
-    for n, i in enumerate(ids):
-        if i >= 0:
-            out[n] = by_id[int(i)] @ poses_world[n]
-    return out
+    world_T_fish = np.zeros((max((f.fish_id for f in fish), default=-1) + 1, 4, 4))
+    for f in fish:
+        world_T_fish[f.fish_id] = f.world_T_fish
+    return in_own_frames(poses_world, ids, world_T_fish)

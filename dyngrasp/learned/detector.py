@@ -153,9 +153,8 @@ class LearnedDetector:
         self.last_candidates = len(gg)
         t2 = time.perf_counter()
         self.last_timing_ms["views_grasps"] = 1e3 * (t2 - t1)
-        order = np.argsort(-gg.scores, kind="stable")
-        if not dense_grasp:
-            order = order[gg[order].nms_indices(max_keep=cfg.top_k if max_grasps == -1 else max_grasps)]
+        order = np.argsort(-gg.scores, kind="stable") if dense_grasp else \
+            gg.nms_indices(max_keep=cfg.top_k if max_grasps == -1 else max_grasps)   # best first
         gg, seed_rows, grasp_rows = gg[order], seed_rows[order], grasp_rows[order]
         t3 = time.perf_counter()
         self.last_timing_ms["nms"] = 1e3 * (t3 - t2)

@@ -11,6 +11,9 @@ from dyngrasp.grasp import GraspGroup
 from dyngrasp.perception.frame import RGBDFrame
 
 
+POSE_DIM = 12   # every feature row ends with its grasp's pose: R row-major, then t
+
+
 @dataclass(frozen=True)
 class PerceptionResult:
     """Grasps in the camera frame (OpenCV) of the frame they came from, one feature row each."""

@@ -11,13 +11,11 @@ import time
 import numpy as np
 
 from dyngrasp.config import CameraConfig, PerceptionConfig
-from dyngrasp.perception.base import PerceptionResult
+from dyngrasp.perception.base import POSE_DIM, PerceptionResult
 from dyngrasp.perception.cloud import (PointCloud, cloud_from_rgbd, crop, outside_boxes,
                                        voxel_downsample)
 from dyngrasp.perception.detector import make_detector
 from dyngrasp.perception.frame import RGBDFrame
-
-POSE_DIM = 12   # the pose (R row-major, t) closes every grasp's feature row
 
 
 class FramePerception:
@@ -39,7 +37,7 @@ class FramePerception:
         cloud, raw_points = self._cloud(frame)
         t1 = time.perf_counter()
         grasps, feats = self.detector.get_grasp(cloud.points, cloud.colors, *self.approach(frame))
-        features = np.column_stack([feats, grasps.grasp_group_array[:, 4:16]]) if len(grasps) \
+        features = np.column_stack([feats, grasps.pose_params()]) if len(grasps) \
             else np.zeros((0, feats.shape[1] + POSE_DIM))
         t2 = time.perf_counter()
         self.last_stats = {"cloud_ms": 1e3 * (t1 - t0), "detection_ms": 1e3 * (t2 - t1),
