@@ -79,8 +79,8 @@ def _train_geometry(args: argparse.Namespace) -> int:
     from dyngrasp.learned.train import train
 
     cfg = load_config(args.config, GeometryTrainConfig)
-    overrides = {k: v for k, v in (("data", args.data), ("out", args.out), ("steps", args.steps))
-                 if v is not None}
+    overrides = {k: v for k, v in (("data", args.data), ("init", args.init), ("out", args.out),
+                                   ("steps", args.steps)) if v is not None}
     cfg = parse_config({**cfg.model_dump(), **overrides}, GeometryTrainConfig, "train geometry flags")
     metrics = train(cfg, progress=True, export=Path(args.export) if args.export else None)
     emit(metrics, args.json, "dyngrasp train geometry")
@@ -377,7 +377,8 @@ def build_parser() -> argparse.ArgumentParser:
                "--export weights/geometry_v1.pt",
         formatter_class=argparse.RawDescriptionHelpFormatter)
     geo.add_argument("--config", required=True, help="GeometryTrainConfig YAML (the recipe)")
-    geo.add_argument("--data", help="data folder (overrides the recipe's)")
+    geo.add_argument("--data", nargs="+", help="data folder(s) (override the recipe's)")
+    geo.add_argument("--init", help="geometry weights to start from (fine-tuning; overrides)")
     geo.add_argument("--out", help="run folder (overrides the recipe's)")
     geo.add_argument("--steps", type=int)
     geo.add_argument("--export", help="write the inference weights here when done")
@@ -392,7 +393,7 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter)
     asc.add_argument("--config", required=True, help="AssociationTrainConfig YAML (the recipe)")
     asc.add_argument("--cell-config", help="cell config YAML (tank, camera, perception)")
-    asc.add_argument("--data", help="`data generate` folder (overrides the recipe's)")
+    asc.add_argument("--data", nargs="+", help="`data generate` folder(s) (override the recipe's)")
     asc.add_argument("--fish-sequences", type=int, help="swimming-fish sequences (overrides)")
     asc.add_argument("--out", help="run folder (overrides the recipe's)")
     asc.add_argument("--steps", type=int)

@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
 
 from dyngrasp.exceptions import ConfigError
 
@@ -199,6 +199,8 @@ class KalmanConfig(_Section):
 
     model: Literal["cv", "ca"] = Field("cv", description="Constant velocity or acceleration.")
     accel_noise: float = Field(1.5, gt=0, description="Process noise (m/s^2 for cv, m/s^3 for ca).")
+    z_accel_noise: float = Field(0.3, gt=0, description=(
+        "Process noise on height: fish keep their depth, a grasp's height jitters with the view."))
     yaw_accel_noise: float = Field(6.0, gt=0, description="Process noise on yaw (rad/s^2).")
     position_noise_m: float = Field(0.004, gt=0)
     yaw_noise_rad: float = Field(0.06, gt=0)
@@ -226,9 +228,24 @@ class ControllerConfig(_Section):
     predictor: Literal["momentum", "kalman"] = "kalman"
     buffer_size: int = Field(10, ge=2, le=100, description="Selected grasps kept (paper: 10).")
     pregrasp_distance_m: float = Field(0.035, ge=0, le=0.2, description="d_pregrasp (paper: 3.5 cm).")
+    approach_cone: float = Field(1.5, ge=0, le=10, description=(
+        "Pre-grasp raised by this times the TCP's horizontal miss beyond trigger_xy_distance_m "
+        "(a cone over the target): a "
+        "wrist camera keeps the target in view until the TCP is over it. 0: the paper's."))
+    approach_cone_max_m: float = Field(0.25, ge=0, le=1, description="Most the cone raises it.")
+    object_centre: bool = Field(True, description=(
+        "Measure the tracked grasp at the centre of the grasps connected to it (its object), "
+        "not where it lies: a single grasp slides along a moving body from frame to frame."))
+    object_link_m: float = Field(0.03, gt=0, le=0.2, description="Grasps this close are one object.")
+    object_radius_m: float = Field(0.06, gt=0, le=0.5, description="An object reaches no farther.")
+    wrist_yaw_limit_deg: float = Field(100.0, ge=30, le=175, description=(
+        "Tool yaw kept within this of the ready pose's (the other half turn past it): the "
+        "wrist joint's stops, with room for the base joint's share."))
     trigger_distance_m: float = Field(0.055, gt=0, description="delta_t (paper: 5.5 cm).")
     trigger_xy_distance_m: float = Field(0.02, gt=0, description="delta_t_xOy (paper: 2 cm).")
     trigger_angle_deg: float = Field(20.0, gt=0, le=180, description="delta_R (paper: 20 deg).")
+    trigger_check_period_s: float = Field(0.01, gt=0, le=1, description=(
+        "Line 18 is also checked this often between perception frames (the TCP gets there later)."))
     perception_latency_s: float = Field(0.1, ge=0, le=2, description="Frame capture -> grasps ready.")
     descend_time_s: float = Field(0.1, ge=0, le=1, description="Pre-grasp -> grasp, part of the horizon.")
     close_distance_m: float = Field(0.01, gt=0, le=0.1, description=(
@@ -238,6 +255,8 @@ class ControllerConfig(_Section):
     lift_height_m: float = Field(0.15, gt=0.05, le=0.5, description="Above the water surface.")
     max_approach_tilt_deg: float = Field(30.0, gt=0, le=90, description="Grasps steeper are ignored.")
     nearest_max_jump_m: float = Field(0.06, gt=0, description="nearest: farther is a lost track.")
+    nearest_rotation_weight_m: float = Field(0.03, ge=0, le=1, description=(
+        "nearest: distance a half turn of orientation counts as (0: position alone)."))
     association: AssociationTrackerConfig = AssociationTrackerConfig()
     lost_after_s: float = Field(0.3, ge=0, le=2, description=(
         "A target unseen this long is lost (paper: 0, at once); meanwhile the prediction coasts."))
@@ -308,10 +327,20 @@ class LearnedDetectorConfig(_Section):
         "grasp's features (what `--tracker association` compares). None: seed features."))
 
 
+def _one_or_more(v: Any) -> Any:
+    return (v,) if isinstance(v, str) else v
+
+
+# One data folder, or several trained as one set (their label templates must agree).
+DataFolders = Annotated[tuple[str, ...], BeforeValidator(_one_or_more), Field(min_length=1)]
+
+
 class GeometryTrainConfig(_Section):
     """`dyngrasp train geometry`: the recipe (configs/geometry_cpu.yaml is the default)."""
 
-    data: str = Field(..., description="A `dyngrasp data generate` folder.")
+    data: DataFolders = Field(..., description="`dyngrasp data generate` folder(s).")
+    init: str | None = Field(None, description=(
+        "Geometry weights to start from (fine-tuning on new data); None: from scratch."))
     out: str = Field("runs/geometry", description="Checkpoints and metrics.jsonl go here.")
     steps: int = Field(12000, ge=1, le=10_000_000)
     lr: float = Field(1e-3, gt=0, le=1, description="Adam; poly decay to 0 (GSNet: power 0.9).")
@@ -333,8 +362,8 @@ class AssociationTrainConfig(_Section):
     """`dyngrasp train association` (configs/association_cpu.yaml is the default): the
     geometry module frozen, the association network trained on its dense grasps."""
 
-    data: str | None = Field(None, description=(
-        "A `dyngrasp data generate` folder: adjacent views of static scenes. None: fish only."))
+    data: DataFolders | None = Field(None, description=(
+        "`dyngrasp data generate` folder(s): adjacent views of static scenes. None: fish only."))
     geometry_weights: str = Field("weights/geometry_v1.pt", description="The frozen geometry module.")
     fish_sequences: int = Field(60, ge=0, le=10000, description=(
         "Swimming-fish sequences (half of them crossing pairs), from their own seed stream."))

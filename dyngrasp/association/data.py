@@ -94,7 +94,7 @@ def fish_sets(cfg: CellConfig, count: int, duration_s: float, detector: LearnedD
 def build_pairs(cfg: AssociationTrainConfig, cell: CellConfig, progress: bool = True) -> PairSet:
     detector = LearnedDetector(cell.perception.learned.model_copy(update={"weights": cfg.geometry_weights}),
                                cell.perception.gripper, seed=cfg.seed)
-    s_sets, s_pairs = static_sets(GeometryDataset(Path(cfg.data).expanduser()), detector, progress) \
+    s_sets, s_pairs = static_sets(GeometryDataset([Path(d).expanduser() for d in cfg.data]), detector, progress) \
         if cfg.data else ([], [])
     f_sets, f_pairs = fish_sets(cell, cfg.fish_sequences, cfg.fish_duration_s, detector, progress,
                                 len(s_sets))

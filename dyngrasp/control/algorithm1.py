@@ -14,10 +14,11 @@ from typing import Callable
 import numpy as np
 
 from dyngrasp.config import ControllerConfig, GripperConfig
+from dyngrasp.control.centring import long_axis_yaw, mean_yaw, object_grasps
 from dyngrasp.control.predictors import Prediction, Predictor, unwrap_half_turn
 from dyngrasp.control.safety import WorkspaceBox
 from dyngrasp.control.trackers import Tracker
-from dyngrasp.geometry import make_T, rot_z, rotation_angle, tool_yaw, top_down_R
+from dyngrasp.geometry import make_T, rot_z, rotation_angle, tool_yaw, top_down_R, wrap_angle
 from dyngrasp.perception.base import PerceptionResult
 from robots.gripper import base_T_tcp_from_grasp
 
@@ -56,12 +57,31 @@ def pregrasp_pose(base_T_tcp_grasp: np.ndarray, distance_m: float) -> np.ndarray
 
 def trigger_reached(base_T_tcp_pred: np.ndarray, base_T_tcp_now: np.ndarray,
                     cfg: ControllerConfig) -> bool:
-    """Line 18: dt < delta_t, dxy < delta_t_xOy and dR < delta_R between prediction and TCP."""
+    """Line 18: dt < delta_t, dxy < delta_t_xOy and dR < delta_R between prediction and TCP.
+
+    dR is taken to the pre-grasp orientation of the prediction (top-down at its yaw), which is
+    what the TCP servoes to before the trigger: a grasp tilted by more than delta_R would
+    otherwise never trigger."""
     d = base_T_tcp_pred[:3, 3] - base_T_tcp_now[:3, 3]
+    aim = pregrasp_pose(base_T_tcp_pred, 0.0)[:3, :3]
     return bool(np.linalg.norm(d) < cfg.trigger_distance_m
                 and np.linalg.norm(d[:2]) < cfg.trigger_xy_distance_m
-                and rotation_angle(base_T_tcp_pred[:3, :3], base_T_tcp_now[:3, :3])
-                < np.radians(cfg.trigger_angle_deg))
+                and rotation_angle(aim, base_T_tcp_now[:3, :3]) < np.radians(cfg.trigger_angle_deg))
+
+
+def wrist_yaw_goal(yaw: float, wrist_yaw: float, neutral_yaw: float, limit_rad: float,
+                   max_step_rad: float = np.radians(60)) -> float:
+    """The tool yaw to servo to for a grasp at `yaw` (rad, either half turn: the gripper is
+    symmetric). The half turn nearer the wrist, unless that turns the wrist more than
+    limit_rad from neutral (its joint would run into its stop): then the other one, reached
+    through neutral at most max_step_rad per goal so the wrist cannot unwind the wrong way."""
+    y = unwrap_half_turn(yaw, wrist_yaw)
+    rel = float(wrap_angle(y - neutral_yaw))
+    if abs(rel) <= limit_rad:
+        return y
+    target = rel - np.sign(rel) * np.pi                    # the other half turn, nearer neutral
+    now = float(wrap_angle(wrist_yaw - neutral_yaw))
+    return neutral_yaw + now + float(np.clip(target - now, -max_step_rad, max_step_rad))
 
 
 class DynamicGraspController:
@@ -81,6 +101,8 @@ class DynamicGraspController:
         self.goal = MotionGoal(base_T_ready.copy(), np.zeros(6))
         self.gripper_action: str | None = "open"
         self._reset_track()
+        self._wrist_yaw = self._neutral_yaw = tool_yaw(base_T_ready[:3, :3])
+        self._tcp_xy = base_T_ready[:2, 3].copy()
         self._state_since = 0.0
         self._closing = self._releasing = False
         self._close_started_s = self._release_started_s = 0.0
@@ -97,6 +119,9 @@ class DynamicGraspController:
         self.track_started_s: float | None = None
         self.last_seen_s = 0.0
         self._yaw_ref = 0.0
+        self._coasting = False
+        self._last_check_s = -np.inf
+        self.base_T_tcp_pred: np.ndarray | None = None   # where line 18 last aimed
 
     def _enter(self, state: State, now_s: float) -> None:
         self.state = state
@@ -144,6 +169,8 @@ class DynamicGraspController:
             return
         grasps, features = self._usable(result)
         stamp_s = result.stamp_ns * 1e-9
+        self._wrist_yaw = tool_yaw(base_T_tcp_now[:3, :3])
+        self._tcp_xy = base_T_tcp_now[:2, 3].copy()
         if self.state is State.GRASPING:
             # Keep refining the grasp target while the fingers close, if the track holds.
             idx = self._associate(grasps, features, stamp_s)
@@ -173,22 +200,33 @@ class DynamicGraspController:
         self._add(grasps, idx, stamp_s)
         if new_track:
             self._emit("track_started", now_s, stamp_s=stamp_s, target_xyz=self.target[:3, 3].tolist())
-        base_T_tcp_pred = self._predicted_tcp(now_s + self.horizon_s)
-        if trigger_reached(base_T_tcp_pred, base_T_tcp_now, self.cfg):  # line 18
-            self._enter(State.GRASPING, now_s)
-            self._emit("attempt_started", now_s, track_started_s=self.track_started_s,
-                       target_xyz=self.target[:3, 3].tolist(),
-                       tcp_goal_xyz=base_T_tcp_pred[:3, 3].tolist())
-            self._set_grasp_goal(now_s)
-        else:
-            self._set_pregrasp_goal(base_T_tcp_pred)                      # line 24
+        if not self._try_trigger(now_s, base_T_tcp_now):
+            self._set_pregrasp_goal(self.base_T_tcp_pred)                 # line 24
+
+    def _try_trigger(self, now_s: float, base_T_tcp_now: np.ndarray) -> bool:
+        """Line 18 on the prediction for now + horizon: start the grasp when the TCP is there.
+        Also checked between frames (`step`): the TCP reaches the pre-grasp after a frame."""
+        self._last_check_s = now_s
+        self.base_T_tcp_pred = self._predicted_tcp(now_s + self.horizon_s)
+        if not trigger_reached(self.base_T_tcp_pred, base_T_tcp_now, self.cfg):
+            return False
+        self._enter(State.GRASPING, now_s)
+        self._emit("attempt_started", now_s, track_started_s=self.track_started_s,
+                   target_xyz=self.target[:3, 3].tolist(),
+                   tcp_goal_xyz=self.base_T_tcp_pred[:3, 3].tolist())
+        self._set_grasp_goal(now_s)
+        return True
 
     def _coast(self, now_s: float) -> None:
         """Target briefly unseen: keep following its prediction, never trigger on it."""
+        self._coasting = True
         self._set_pregrasp_goal(self._predicted_tcp(now_s + self.horizon_s))
 
     def _set_pregrasp_goal(self, base_T_tcp_pred: np.ndarray) -> None:
         goal = pregrasp_pose(base_T_tcp_pred, self.cfg.pregrasp_distance_m)
+        # Within the trigger's reach in xy the TCP comes down to the plain pre-grasp.
+        miss = max(float(np.linalg.norm(goal[:2, 3] - self._tcp_xy)) - self.cfg.trigger_xy_distance_m, 0.0)
+        goal[2, 3] += min(self.cfg.approach_cone * miss, self.cfg.approach_cone_max_m)
         self.goal = MotionGoal(goal, self._prediction_twist())
 
     def _associate(self, grasps, features, stamp_s: float) -> int | None:
@@ -206,9 +244,20 @@ class DynamicGraspController:
         self.target = grasps.poses()[idx]
         self.target_depth = float(grasps.depths[idx])
         self.last_seen_s = stamp_s
+        self._coasting = False
         yaw = tool_yaw(base_T_tcp_from_grasp(self.target, self.target_depth)[:3, :3])
         if first:
             yaw = unwrap_half_turn(yaw, self._yaw_ref)
+        if self.cfg.object_centre:
+            own = object_grasps(grasps.translations, idx, self.cfg.object_link_m,
+                                self.cfg.object_radius_m)
+            self.target[:3, 3] = grasps.translations[own].mean(axis=0)
+            R = grasps.rotation_matrices[own]
+            # TCP x is minus the grasp frame's height axis (robots/gripper.py).
+            axis = long_axis_yaw(grasps.translations[own])
+            if axis is None:
+                axis = mean_yaw(np.arctan2(-R[:, 1, 2], -R[:, 0, 2]), grasps.scores[own])
+            yaw = unwrap_half_turn(axis, yaw)
         self.predictor.update(stamp_s, self.target[:3, 3], yaw)
 
     def _predicted_tcp(self, at_s: float) -> np.ndarray:
@@ -216,9 +265,12 @@ class DynamicGraspController:
         grasp = self.target.copy()
         grasp[:3, 3] = pred.position
         tcp = base_T_tcp_from_grasp(grasp, self.target_depth)
-        # Keep the grasp's tilt, turn it to the predicted yaw.
+        # Keep the grasp's tilt, turn it to the predicted yaw, on the half turn the wrist can
+        # reach (a restarted filter may hold either one).
         tcp_yaw = tool_yaw(tcp[:3, :3])
-        tcp[:3, :3] = rot_z(pred.yaw - tcp_yaw) @ tcp[:3, :3]
+        yaw = wrist_yaw_goal(pred.yaw, self._wrist_yaw, self._neutral_yaw,
+                             np.radians(self.cfg.wrist_yaw_limit_deg))
+        tcp[:3, :3] = rot_z(yaw - tcp_yaw) @ tcp[:3, :3]
         return tcp
 
     def _prediction_twist(self) -> np.ndarray:
@@ -236,6 +288,12 @@ class DynamicGraspController:
         """Advance timed transitions; returns the goal the servo follows now."""
         cfg, since = self.cfg, now_s - self._state_since
         self.gripper_action = None
+        self._wrist_yaw = tool_yaw(base_T_tcp_now[:3, :3])
+        self._tcp_xy = base_T_tcp_now[:2, 3].copy()
+        if self.state is State.TRACKING and not self._coasting \
+                and now_s - self._last_check_s >= cfg.trigger_check_period_s:
+            self._try_trigger(now_s, base_T_tcp_now)
+            since = now_s - self._state_since
         if self.state is State.GRASPING:
             near = np.linalg.norm(base_T_tcp_now[:3, 3] - self.goal.base_T_tcp[:3, 3]) \
                 < cfg.close_distance_m

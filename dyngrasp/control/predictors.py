@@ -114,7 +114,8 @@ class KalmanPredictor:
     def _Q(self, dt: float) -> np.ndarray:
         """Process noise over dt seconds, one white-noise block per axis."""
         k = self.order
-        noise = np.array([self.cfg.accel_noise] * 3 + [self.cfg.yaw_accel_noise]) ** 2
+        c = self.cfg
+        noise = np.array([c.accel_noise, c.accel_noise, c.z_accel_noise, c.yaw_accel_noise]) ** 2
         Q = np.zeros((4 * k, 4 * k))
         for axis in range(4):
             q = Q_discrete_white_noise(dim=k, dt=max(dt, 1e-6), var=noise[axis])

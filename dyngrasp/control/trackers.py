@@ -9,6 +9,7 @@ import numpy as np
 
 from dyngrasp.config import AssociationTrackerConfig
 from dyngrasp.exceptions import DyngraspError
+from dyngrasp.geometry import grasp_angles
 from dyngrasp.grasp import GraspGroup
 from dyngrasp.perception.base import POSE_DIM
 
@@ -29,12 +30,14 @@ class Tracker(Protocol):
 
 class NearestTracker:
     """The paper's heuristic baseline (Morrison et al. 2018): the grasp nearest to the previous
-    target, if it is within max_jump_m."""
+    target, if it is within max_jump_m. Near in pose: each half turn of difference in
+    orientation counts as rotation_weight_m of distance, so the pick keeps its orientation
+    among the many grasps around one point (0: position alone)."""
 
     name = "nearest"
 
-    def __init__(self, max_jump_m: float = 0.06):
-        self.max_jump_m = max_jump_m
+    def __init__(self, max_jump_m: float = 0.06, rotation_weight_m: float = 0.03):
+        self.max_jump_m, self.rotation_weight_m = max_jump_m, rotation_weight_m
 
     def reset(self) -> None:
         pass
@@ -47,7 +50,11 @@ class NearestTracker:
         if len(grasps_base) == 0:
             return None
         d = np.linalg.norm(grasps_base.translations - previous_base_T_grasp[:3, 3], axis=1)
-        best = int(np.argmin(d))
+        cost = d
+        if self.rotation_weight_m > 0:
+            dR = grasp_angles(grasps_base.rotation_matrices, previous_base_T_grasp[None, :3, :3])[:, 0]
+            cost = d + self.rotation_weight_m * dR / np.pi
+        best = int(np.argmin(np.where(d <= self.max_jump_m, cost, np.inf)))
         return best if d[best] <= self.max_jump_m else None
 
 
@@ -113,9 +120,10 @@ def _unit(v: np.ndarray) -> np.ndarray:
 
 
 def make_tracker(name: str, max_jump_m: float,
-                 association: AssociationTrackerConfig = AssociationTrackerConfig()) -> Tracker:
+                 association: AssociationTrackerConfig = AssociationTrackerConfig(),
+                 rotation_weight_m: float = 0.03) -> Tracker:
     if name == "nearest":
-        return NearestTracker(max_jump_m)
+        return NearestTracker(max_jump_m, rotation_weight_m)
     if name == "association":
         return AssociationTracker(association)
     raise ValueError(f"unknown tracker {name!r} (choose nearest or association)")

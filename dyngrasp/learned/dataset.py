@@ -10,6 +10,7 @@ import json
 from dataclasses import dataclass, replace
 from functools import lru_cache
 from pathlib import Path
+from typing import Sequence
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -81,26 +82,43 @@ class SeedLabels:
 
 
 class GeometryDataset:
-    def __init__(self, root: Path):
-        root = Path(root)
-        manifest = root / "manifest.json"
-        if not manifest.exists():
-            raise DyngraspError(f"{root}: no manifest.json; make the data with `dyngrasp data generate`")
-        self.manifest = json.loads(manifest.read_text())
-        if self.manifest.get("version") != DATA_VERSION:
-            raise DyngraspError(f"{manifest}: data version {self.manifest.get('version')}, "
-                                f"expected {DATA_VERSION}; generate it again")
-        self.pool = [self._load_pool(root / "pool" / f"{k}.npz")
-                     for k in range(len(self.manifest["pool_objects"]))]
+    """One or more `dyngrasp data generate` folders as one set of frames (each folder's pool
+    and scenes kept apart; their label templates must agree)."""
+
+    def __init__(self, roots: Path | str | Sequence[Path | str]):
+        roots = [Path(roots)] if isinstance(roots, (str, Path)) else [Path(r) for r in roots]
+        if not roots:
+            raise DyngraspError("no data folder given")
+        self.manifests: list[dict] = []
+        self.pool: list[PoolObject] = []
         self.scenes: list[Scene] = []
         self.frames: list[Frame] = []
-        for s in range(self.manifest["scenes"]):
-            self._load_scene(root / "scenes" / f"{s}.npz")
-        if not self.frames:
-            raise DyngraspError(f"{root}: no frames")
+        for root in roots:
+            self._load_folder(root)
         p0 = self.pool[0]
         self.views, self.angles, self.depth_count = p0.scores.shape[1], p0.scores.shape[2], p0.scores.shape[3]
         self.depths = p0.depths
+        for root, m in zip(roots, self.manifests):
+            if m["labels"] != self.manifests[0]["labels"] or m["gripper"] != self.manifests[0]["gripper"]:
+                raise DyngraspError(f"{root}: its labels or gripper differ from {roots[0]}'s; "
+                                    "folders trained together need the same ones")
+        self.manifest = self.manifests[0]
+
+    def _load_folder(self, root: Path) -> None:
+        manifest = root / "manifest.json"
+        if not manifest.exists():
+            raise DyngraspError(f"{root}: no manifest.json; make the data with `dyngrasp data generate`")
+        m = json.loads(manifest.read_text())
+        if m.get("version") != DATA_VERSION:
+            raise DyngraspError(f"{manifest}: data version {m.get('version')}, "
+                                f"expected {DATA_VERSION}; generate it again")
+        offset, frames = len(self.pool), len(self.frames)
+        self.manifests.append(m)
+        self.pool += [self._load_pool(root / "pool" / f"{k}.npz") for k in range(len(m["pool_objects"]))]
+        for s in range(m["scenes"]):
+            self._load_scene(root / "scenes" / f"{s}.npz", offset)
+        if len(self.frames) == frames:
+            raise DyngraspError(f"{root}: no frames")
 
     @staticmethod
     def _load_pool(path: Path) -> PoolObject:
@@ -109,12 +127,12 @@ class GeometryDataset:
             return PoolObject(z["scores"], z["widths"], z["stable"],
                               grasp_rotations(-views, z["scores"].shape[2]), z["depths"].astype(np.float64))
 
-    def _load_scene(self, path: Path) -> None:
+    def _load_scene(self, path: Path, pool_offset: int) -> None:
         with np.load(path) as z:
             if "pool_ids" not in z.files or len(z["count"]) == 0:
                 return
             s = len(self.scenes)
-            self.scenes.append(Scene(z["pool_ids"].astype(np.int64), z["world_T_obj"].astype(np.float64),
+            self.scenes.append(Scene(z["pool_ids"].astype(np.int64) + pool_offset, z["world_T_obj"].astype(np.float64),
                                      [z[f"blocked{j}"] for j in range(len(z["pool_ids"]))]))
             ends = np.cumsum(z["count"])
             starts = ends - z["count"]

@@ -19,7 +19,8 @@ import torch
 import torch.nn.functional as F
 
 from dyngrasp.config import GeometryTrainConfig
-from dyngrasp.learned.checkpoint import resume_training, save_training_state, save_weights
+from dyngrasp.exceptions import CheckpointError
+from dyngrasp.learned.checkpoint import load_weights, resume_training, save_training_state, save_weights
 from dyngrasp.learned.dataset import Frame, GeometryDataset
 from dyngrasp.learned.network import GeometryNet, NetworkShape
 from dyngrasp.learned.pipeline import encode, grasp_head, templates
@@ -86,17 +87,22 @@ def evaluate(net: GeometryNet, data: GeometryDataset, frames: list[int], seeds_n
 
 
 def train(cfg: GeometryTrainConfig, progress: bool = True, export: Path | None = None) -> dict:
-    """Trains (resuming from out/last.pt when there), writes out/metrics.jsonl and checkpoints,
+    """Trains (from `cfg.init`'s weights when given; resuming from out/last.pt when there), writes out/metrics.jsonl and checkpoints,
     and, with `export`, the inference weights there. Returns the last metrics."""
     torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed)
     out = Path(cfg.out).expanduser()
     out.mkdir(parents=True, exist_ok=True)
     (out / "config.json").write_text(json.dumps(cfg.model_dump(mode="json"), indent=2))
-    data = GeometryDataset(Path(cfg.data).expanduser())
+    data = GeometryDataset([Path(d).expanduser() for d in cfg.data])
     camera = VirtualCamera()
     shape = NetworkShape(views=data.views, angles=data.angles, depths=data.depth_count)
     net = GeometryNet(shape)
+    if cfg.init is not None:
+        start, _ = load_weights(cfg.init)
+        if start.shape != shape:
+            raise CheckpointError(f"{cfg.init}: network shape {start.shape} differs from the data's {shape}")
+        net.load_state_dict(start.state_dict())
     opt = torch.optim.Adam(net.parameters(), lr=cfg.lr)
     sched = torch.optim.lr_scheduler.LambdaLR(
         opt, lambda s: max(1 - s / cfg.steps, 0.0) ** cfg.poly_power)
@@ -141,7 +147,8 @@ def train(cfg: GeometryTrainConfig, progress: bool = True, export: Path | None =
                 print(f"step {step}/{cfg.steps} ({metrics['elapsed_s']:.0f} s) {shown}", flush=True)
     log.close()
     if export is not None:
-        save_weights(export, net, {"depths_m": data.depths.tolist(), "data": data.manifest.get("data"),
+        save_weights(export, net, {"depths_m": data.depths.tolist(),
+                                   "data": [m.get("data") for m in data.manifests],
                                    "frames": len(data.frames),
                                    "recipe": cfg.model_dump(mode="json"), "metrics": metrics})
     return metrics

@@ -37,15 +37,17 @@ def empty(stamp_s: float) -> PerceptionResult:
     return PerceptionResult(GraspGroup(), np.zeros((0, 3)), int(stamp_s * 1e9), np.eye(4))
 
 
-READY_TCP = make_T(top_down_R(0.0), [0.4, 0.0, 0.2])
-FAR_TCP = make_T(top_down_R(0.0), [0.4, 0.3, 0.2])
-
+PAPER = ControllerConfig(approach_cone=0.0, object_centre=False)
+# The test grasps (yaw 0) put the TCP at tool yaw pi: the ready pose faces the same way.
+READY_TCP = make_T(top_down_R(np.pi), [0.4, 0.0, 0.2])
+FAR_TCP = make_T(top_down_R(np.pi), [0.4, 0.3, 0.2])
 
 @pytest.fixture
 def ctrl():
     events = []
     region = WorkspaceBox(WorkspaceConfig(min_xyz=(0.2, -0.3, -0.4), max_xyz=(0.7, 0.3, -0.1)))
-    c = DynamicGraspController(ControllerConfig(), GripperConfig(), NearestTracker(0.06),
+    # The paper's Algorithm 1 alone: no cone, no object centring (tested on their own below).
+    c = DynamicGraspController(PAPER, GripperConfig(), NearestTracker(0.06),
                                MomentumPredictor(10), region, READY_TCP,
                                make_T(top_down_R(0.0), [0.0, -0.5, 0.1]), -0.15,
                                on_event=events.append)
@@ -226,3 +228,66 @@ def test_fingers_close_only_near_the_grasp(ctrl):
     assert ctrl.gripper_action is None                      # still descending
     ctrl.step(0.15, on_grasp, 0.085)
     assert ctrl.gripper_action == "close"
+
+
+def make_ctrl(cfg: ControllerConfig) -> DynamicGraspController:
+    region = WorkspaceBox(WorkspaceConfig(min_xyz=(0.2, -0.3, -0.4), max_xyz=(0.7, 0.3, -0.1)))
+    c = DynamicGraspController(cfg, GripperConfig(), NearestTracker(0.06), MomentumPredictor(10),
+                               region, READY_TCP, make_T(top_down_R(0.0), [0.0, -0.5, 0.1]), -0.15)
+    return c
+
+
+def test_the_cone_keeps_the_tcp_high_until_it_is_over_the_target():
+    cfg = ControllerConfig(object_centre=False)
+    c = make_ctrl(cfg)
+    g = [0.5, 0.0, -0.2]
+    pre = pregrasp_pose(base_T_tcp_from_grasp(top_down_grasp(g), DEPTH), cfg.pregrasp_distance_m)
+    c.on_perception(result([g], 0.0), 0.0, FAR_TCP)               # 0.32 m off in xy
+    assert c.goal.base_T_tcp[2, 3] == pytest.approx(pre[2, 3] + cfg.approach_cone_max_m)
+    over = make_T(top_down_R(np.pi), [0.5, 0.05, 0.1])            # 5 cm off: raised 1.5 x 3 cm
+    c.on_perception(result([g], 0.1), 0.1, over)
+    assert c.goal.base_T_tcp[2, 3] == pytest.approx(pre[2, 3] + cfg.approach_cone * 0.03, abs=1e-6)
+    above = make_T(top_down_R(np.pi), [0.5, 0.01, 0.1])           # within delta_t_xOy: plain
+    c.on_perception(result([g], 0.2), 0.2, above)
+    assert c.goal.base_T_tcp[2, 3] == pytest.approx(pre[2, 3], abs=1e-6)
+
+
+def test_the_trigger_is_checked_between_frames_when_the_tcp_arrives():
+    c = make_ctrl(PAPER)
+    g = [0.5, 0.0, -0.2]
+    c.on_perception(result([g], 0.0), 0.0, FAR_TCP)
+    assert c.state is State.TRACKING
+    c.step(0.05, FAR_TCP, 0.085)
+    assert c.state is State.TRACKING
+    at_pregrasp = c.goal.base_T_tcp.copy()
+    c.step(0.08, at_pregrasp, 0.085)                               # no new frame needed
+    assert c.state is State.GRASPING
+
+
+def test_the_wrist_turns_to_the_reachable_half_turn_through_neutral():
+    from dyngrasp.control.algorithm1 import wrist_yaw_goal
+
+    lim = np.radians(100)
+    # Within the limit: the half turn nearer the wrist.
+    assert wrist_yaw_goal(0.5 + np.pi, 0.4, 0.0, lim) == pytest.approx(0.5)
+    # The nearer half turn is 110 deg from neutral: go for the other one (-70 deg), through
+    # neutral, at most 60 deg per goal.
+    got = wrist_yaw_goal(np.radians(110), np.radians(95), 0.0, lim)
+    assert got == pytest.approx(np.radians(35))
+    assert wrist_yaw_goal(np.radians(110), np.radians(-50), 0.0, lim) == pytest.approx(np.radians(-70))
+
+
+def test_object_centring_measures_the_body_not_the_grasp_picked():
+    """Grasps along a 10 cm body moving +x at 0.1 m/s; each frame returns a different subset,
+    the nearest one to the last target sits where the body was. The centre moves with it."""
+    cfg = ControllerConfig(approach_cone=0.0)
+    c = make_ctrl(cfg)
+    rng = np.random.default_rng(0)
+    for k in range(8):
+        t = 0.1 * k
+        body = np.column_stack([0.4 + 0.1 * t + np.linspace(-0.05, 0.05, 11), np.zeros(11),
+                                np.full(11, -0.2)])
+        keep = np.sort(rng.choice(11, 7, replace=False))
+        c.on_perception(result(body[keep], t), t, FAR_TCP)
+    assert c.target[0, 3] == pytest.approx(0.4 + 0.07, abs=0.02)
+    assert c.predictor.predict(0.7).velocity[0] == pytest.approx(0.1, abs=0.05)

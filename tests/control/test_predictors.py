@@ -116,3 +116,14 @@ def test_unwrap_half_turn(yaw, ref, expect):
 def test_unknown_predictor_is_named():
     with pytest.raises(ValueError, match="unknown predictor 'lstm'"):
         make_predictor("lstm", 10, KalmanConfig())
+
+
+def test_kalman_height_follows_slower_than_the_plane():
+    """Fish keep their depth: a grasp height jittering by 1 cm frame to frame makes no
+    vertical speed to speak of, while the same jitter across the plane does move x."""
+    kf = KalmanPredictor(KalmanConfig())
+    for k in range(30):
+        j = 0.01 * (-1) ** k
+        kf.update(0.1 * k, np.array([0.4 + j, 0.0, -0.2 + j]), 0.0)
+    v = kf.predict(2.9).velocity
+    assert abs(v[2]) < 0.3 * abs(v[0])

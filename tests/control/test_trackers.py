@@ -28,3 +28,18 @@ def test_trackers_by_name():
     assert make_tracker("association", 0.06).name == "association+gating"   # gated by default
     with pytest.raises(ValueError, match="unknown tracker"):
         make_tracker("sort", 0.06)
+
+
+def test_nearest_keeps_the_orientation_among_grasps_around_one_point():
+    """Two grasps 1 cm from the target: the one turned like it wins over the one turned a
+    quarter turn, unless orientation is given no weight; a half turn is no turn."""
+    from dyngrasp.geometry import rot_x, rot_z
+
+    target = make_T(None, [0.4, 0.0, 0.0])
+    quarter = make_T(rot_x(np.pi / 2), [0.41, 0.0, 0.0])      # turned about the approach
+    half = make_T(rot_x(np.pi), [0.389, 0.0, 0.0])             # the same grasp for the gripper
+    g = GraspGroup.from_poses(np.array([quarter, half]), 0.5, 0.04, 0.02)
+    assert NearestTracker(0.06, 0.03).select(g, np.zeros((2, 2)), target) == 1
+    g = GraspGroup.from_poses(np.array([quarter, make_T(rot_z(np.pi / 2), [0.389, 0.0, 0.0])]),
+                              0.5, 0.04, 0.02)
+    assert NearestTracker(0.06, 0.0).select(g, np.zeros((2, 2)), target) == 0   # position alone

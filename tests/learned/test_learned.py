@@ -45,6 +45,33 @@ def test_data_generate_writes_labelled_views(tiny_data):
     assert np.allclose(lab.views.max(axis=1)[lab.views.max(axis=1) > 0], 1.0)
 
 
+def test_folders_load_as_one_set_each_with_its_own_pool(tiny_data, tmp_path):
+    """Two data folders train as one: frames add up, scenes point into their own folder's
+    pool, and a folder labelled differently is refused by name."""
+    import json
+    import shutil
+
+    from dyngrasp.exceptions import DyngraspError
+    from dyngrasp.learned.dataset import GeometryDataset
+
+    out, _ = tiny_data
+    one = GeometryDataset(out)
+    both = GeometryDataset([out, out])
+    assert len(both.frames) == 2 * len(one.frames) and len(both.pool) == 2 * len(one.pool)
+    half = len(one.scenes)
+    assert (both.scenes[half].pool_ids == one.scenes[0].pool_ids + len(one.pool)).all()
+    f = both.frames[len(one.frames)]
+    seeds = np.flatnonzero(f.obj >= 0)[:10]
+    assert np.array_equal(both.seed_labels(f, seeds).scores, one.seed_labels(one.frames[0], seeds).scores)
+    other = tmp_path / "other"
+    shutil.copytree(out, other)
+    m = json.loads((other / "manifest.json").read_text())
+    m["labels"]["angles"] = 6
+    (other / "manifest.json").write_text(json.dumps(m))
+    with pytest.raises(DyngraspError, match="other"):
+        GeometryDataset([out, other])
+
+
 def test_view_maps_follow_the_object():
     """An object turned with the camera keeps its labels at the same templates: the map of
     the identity is the identity, and a turned object maps the turned templates back."""
@@ -173,3 +200,10 @@ def test_a_few_training_steps_lower_the_loss(tiny_data, tmp_path):
     # Resuming at the end trains nothing more and keeps the step count.
     again = train(cfg, progress=False)
     assert again == {} or again.get("step", 40) == 40
+    # Fine-tuning starts from the exported weights, not from scratch.
+    tuned = cfg.model_copy(update={"init": str(tmp_path / "w.pt"), "out": str(tmp_path / "tune"),
+                                   "steps": 10, "lr": 1e-12})
+    train(tuned, progress=False, export=tmp_path / "tuned.pt")
+    start, _ = load_weights(tmp_path / "tuned.pt")
+    for a, b in zip(net.parameters(), start.parameters()):   # (norm statistics do move)
+        assert torch.allclose(a, b, atol=1e-6)
