@@ -255,7 +255,7 @@ class ControllerConfig(_Section):
     lift_height_m: float = Field(0.15, gt=0.05, le=0.5, description="Above the water surface.")
     max_approach_tilt_deg: float = Field(30.0, gt=0, le=90, description="Grasps steeper are ignored.")
     nearest_max_jump_m: float = Field(0.06, gt=0, description="nearest: farther is a lost track.")
-    nearest_rotation_weight_m: float = Field(0.03, ge=0, le=1, description=(
+    nearest_rotation_weight_m: float = Field(0.1, ge=0, le=1, description=(
         "nearest: distance a half turn of orientation counts as (0: position alone)."))
     association: AssociationTrackerConfig = AssociationTrackerConfig()
     lost_after_s: float = Field(0.3, ge=0, le=2, description=(
@@ -264,7 +264,12 @@ class ControllerConfig(_Section):
     # The open pads reach 5 cm either side of the TCP: nearer a wall a finger meets the wall or
     # a fish turning away from it (seeds 0-4, 8 fish: 0.02 gave 40/45 attempts, 0.06 40/42).
     workspace_margin_m: float = Field(0.06, ge=0, description="Shrinks the tank for target choice.")
-    kalman: KalmanConfig = KalmanConfig()
+    # Camera grasps jitter by centimetres from frame to frame (which grasps of a body the
+    # detector returns, their angle bins): smoothed harder than the oracle's exact poses.
+    kalman: KalmanConfig = Field(KalmanConfig(position_noise_m=0.03, accel_noise=0.3, yaw_noise_rad=0.3,
+                                              yaw_accel_noise=0.5), description=(
+        "The filter for camera perception (analytic, learned)."))
+    kalman_oracle: KalmanConfig = Field(KalmanConfig(), description="The filter for the oracle baseline.")
 
     @model_validator(mode="after")
     def _tracker_needs_features(self) -> ControllerConfig:

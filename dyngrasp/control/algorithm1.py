@@ -248,17 +248,17 @@ class DynamicGraspController:
         yaw = tool_yaw(base_T_tcp_from_grasp(self.target, self.target_depth)[:3, :3])
         if first:
             yaw = unwrap_half_turn(yaw, self._yaw_ref)
-        if self.cfg.object_centre:
+        position = self.target[:3, 3]
+        if self.cfg.object_centre:   # the target stays the grasp picked; its object is measured
             own = object_grasps(grasps.translations, idx, self.cfg.object_link_m,
                                 self.cfg.object_radius_m)
-            self.target[:3, 3] = grasps.translations[own].mean(axis=0)
-            R = grasps.rotation_matrices[own]
-            # TCP x is minus the grasp frame's height axis (robots/gripper.py).
+            position = grasps.translations[own].mean(axis=0)
             axis = long_axis_yaw(grasps.translations[own])
             if axis is None:
+                R = grasps.rotation_matrices[own]   # TCP x is minus the grasp's height axis
                 axis = mean_yaw(np.arctan2(-R[:, 1, 2], -R[:, 0, 2]), grasps.scores[own])
             yaw = unwrap_half_turn(axis, yaw)
-        self.predictor.update(stamp_s, self.target[:3, 3], yaw)
+        self.predictor.update(stamp_s, position, yaw)
 
     def _predicted_tcp(self, at_s: float) -> np.ndarray:
         self.prediction = pred = self.predictor.predict(at_s)

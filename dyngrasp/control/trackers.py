@@ -36,7 +36,7 @@ class NearestTracker:
 
     name = "nearest"
 
-    def __init__(self, max_jump_m: float = 0.06, rotation_weight_m: float = 0.03):
+    def __init__(self, max_jump_m: float = 0.06, rotation_weight_m: float = 0.1):
         self.max_jump_m, self.rotation_weight_m = max_jump_m, rotation_weight_m
 
     def reset(self) -> None:
@@ -121,7 +121,7 @@ def _unit(v: np.ndarray) -> np.ndarray:
 
 def make_tracker(name: str, max_jump_m: float,
                  association: AssociationTrackerConfig = AssociationTrackerConfig(),
-                 rotation_weight_m: float = 0.03) -> Tracker:
+                 rotation_weight_m: float = 0.1) -> Tracker:
     if name == "nearest":
         return NearestTracker(max_jump_m, rotation_weight_m)
     if name == "association":

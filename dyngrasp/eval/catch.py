@@ -50,9 +50,10 @@ def make_controller(cfg: CellConfig, robot: RobotModel,
     """Algorithm 1 configured for the cell: tracker, predictor, target region, ready and drop."""
     c = cfg.controller
     return DynamicGraspController(
-        c, cfg.robot.gripper, make_tracker(c.tracker, c.nearest_max_jump_m, c.association,
-                                                  c.nearest_rotation_weight_m),
-        make_predictor(c.predictor, c.buffer_size, c.kalman), target_region(cfg),
+        c, cfg.robot.gripper,
+        make_tracker(c.tracker, c.nearest_max_jump_m, c.association, c.nearest_rotation_weight_m),
+        make_predictor(c.predictor, c.buffer_size, c.kalman_oracle if c.perception == "oracle" else c.kalman),
+        target_region(cfg),
         robot.base_T_tcp(robot.q_ready), drop_pose(cfg), cfg.sim.tank.water_z, on_event=on_event)
 
 

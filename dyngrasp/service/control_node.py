@@ -30,8 +30,8 @@ from dyngrasp.service.session import JSON, Inbox, from_json, to_json
 from robots.model import RobotModel
 
 # Changing these needs a restart: they shape the tracker and predictor the daemon built.
-RESTART_ONLY = ("perception", "tracker", "association", "nearest_rotation_weight_m", "predictor", "kalman",
-                "buffer_size")
+RESTART_ONLY = ("perception", "tracker", "association", "nearest_rotation_weight_m", "predictor",
+                "kalman", "kalman_oracle", "buffer_size")
 LIMITED = ("JOINT_BOUND", "WORKSPACE_CLAMP", "HALT_FOR_SINGULARITY")
 MAX_CATCH_UP = 5
 COUNTED_EVENTS = {"track_started": "tracks", "attempt_started": "attempts", "gripper_closed": "closed",

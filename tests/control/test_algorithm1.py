@@ -289,5 +289,6 @@ def test_object_centring_measures_the_body_not_the_grasp_picked():
                                 np.full(11, -0.2)])
         keep = np.sort(rng.choice(11, 7, replace=False))
         c.on_perception(result(body[keep], t), t, FAR_TCP)
-    assert c.target[0, 3] == pytest.approx(0.4 + 0.07, abs=0.02)
-    assert c.predictor.predict(0.7).velocity[0] == pytest.approx(0.1, abs=0.05)
+    pred = c.predictor.predict(0.7)
+    assert pred.position[0] == pytest.approx(0.4 + 0.07, abs=0.02)
+    assert pred.velocity[0] == pytest.approx(0.1, abs=0.05)
