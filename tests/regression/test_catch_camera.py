@@ -11,10 +11,12 @@ from dyngrasp.eval.catch import run_catch, with_overrides
 
 pytestmark = pytest.mark.regression
 
-SEEDS = (0, 1)
+SEEDS = (0, 1, 2)
 FISH = 3
 TIME_LIMIT_S = 60.0
-MIN_ATTEMPTS = 4
+# Measured on seeds 0-1 (session 7): 30 attempts, 3 catches. Three seeds so that a run without
+# a catch is a regression, not bad luck (at 10% a catch, 45 attempts all fail 1 time in 100).
+MIN_ATTEMPTS = 6
 MIN_CATCHES = 1
 
 
