@@ -120,6 +120,7 @@ class DynamicGraspController:
         self.last_seen_s = 0.0
         self._yaw_ref = 0.0
         self._coasting = False
+        self._grasp_offset = np.zeros(3)   # tracked grasp minus its object's measured centre
         self._last_check_s = -np.inf
         self.base_T_tcp_pred: np.ndarray | None = None   # where line 18 last aimed
 
@@ -231,11 +232,12 @@ class DynamicGraspController:
 
     def _associate(self, grasps, features, stamp_s: float) -> int | None:
         """The tracker's pick among this frame's grasps. It is shown the tracked grasp where
-        the predictor expects it at the frame's stamp: after a gap the last sighting is stale."""
+        the predictor expects it at the frame's stamp (its object's predicted centre plus the
+        grasp's place on it): after a gap the last sighting is stale."""
         if len(grasps) == 0:
             return None
         expected = self.target.copy()
-        expected[:3, 3] = self.predictor.predict(stamp_s).position
+        expected[:3, 3] = self.predictor.predict(stamp_s).position + self._grasp_offset
         return self.tracker.select(grasps, features, expected)
 
     def _add(self, grasps, idx: int, stamp_s: float) -> None:
@@ -253,6 +255,7 @@ class DynamicGraspController:
             own = object_grasps(grasps.translations, idx, self.cfg.object_link_m,
                                 self.cfg.object_radius_m)
             position = grasps.translations[own].mean(axis=0)
+            self._grasp_offset = self.target[:3, 3] - position   # the grasp rides on its object
             axis = long_axis_yaw(grasps.translations[own])
             if axis is None:
                 R = grasps.rotation_matrices[own]   # TCP x is minus the grasp's height axis

@@ -287,7 +287,7 @@ def test_object_centring_measures_the_body_not_the_grasp_picked():
         t = 0.1 * k
         body = np.column_stack([0.4 + 0.1 * t + np.linspace(-0.05, 0.05, 11), np.zeros(11),
                                 np.full(11, -0.2)])
-        keep = np.sort(rng.choice(11, 7, replace=False))
+        keep = np.sort(rng.choice(11, 9, replace=False))
         c.on_perception(result(body[keep], t), t, FAR_TCP)
     pred = c.predictor.predict(0.7)
     assert pred.position[0] == pytest.approx(0.4 + 0.07, abs=0.02)
