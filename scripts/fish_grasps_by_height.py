@@ -17,7 +17,7 @@ import numpy as np
 
 from dyngrasp.config import CellConfig, parse_config
 from dyngrasp.eval.catch import with_overrides
-from dyngrasp.eval.fish_sequences import _ArmHolder, fish_of
+from dyngrasp.eval.fish_sequences import ArmHolder, fish_of
 from dyngrasp.perception.factory import make_perception
 from robots.model import RobotModel
 from sim_fish.tank import FishTank
@@ -43,7 +43,7 @@ def main() -> None:
     for seed in range(args.seeds):
         tank = FishTank(cfg, seed=seed)
         perception = make_perception(cfg, tank.truth, seed=seed)
-        arm = _ArmHolder(tank, robot, seed)
+        arm = ArmHolder(tank, robot, seed)
         tank.step(1)
         target = tank.truth.fish()[seed % cfg.sim.fish.count]
         xy, yaw = target.world_T_fish[:2, 3], np.arctan2(*target.world_T_fish[1::-1, 0])

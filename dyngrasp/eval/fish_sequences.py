@@ -74,7 +74,7 @@ def _crossing_poses(cfg: CellConfig, rng: np.random.Generator) -> list[tuple[np.
     return poses
 
 
-class _ArmHolder:
+class ArmHolder:
     """Puts the arm where the gripper points straight down from a height above the water."""
 
     def __init__(self, tank: FishTank, robot: RobotModel, seed: int):
@@ -101,7 +101,7 @@ def fish_sequence(cfg: CellConfig, spec: SequenceSpec) -> Iterator[SequenceFrame
     try:
         look = np.array(cfg.sim.tank.center_xy) + (0 if spec.crossing else rng.uniform(-0.08, 0.08, 2))
         yaw = rng.uniform(-np.pi, np.pi)
-        arm = _ArmHolder(tank, robot, spec.seed)
+        arm = ArmHolder(tank, robot, spec.seed)
         arm.place(look, spec.tcp_height_m, yaw)
         tank.step(1)
         if spec.crossing:   # hold both courses until they have crossed
