@@ -230,8 +230,8 @@ class ControllerConfig(_Section):
     pregrasp_distance_m: float = Field(0.035, ge=0, le=0.2, description="d_pregrasp (paper: 3.5 cm).")
     approach_cone: float = Field(1.5, ge=0, le=10, description=(
         "Pre-grasp raised by this times the TCP's horizontal miss beyond trigger_xy_distance_m "
-        "(a cone over the target): a "
-        "wrist camera keeps the target in view until the TCP is over it. 0: the paper's."))
+        "(a cone over the target): a wrist camera keeps the target in view until the TCP is "
+        "over it. 0: the paper's."))
     approach_cone_max_m: float = Field(0.25, ge=0, le=1, description="Most the cone raises it.")
     object_centre: bool = Field(True, description=(
         "Measure the tracked grasp at the centre of the grasps connected to it (its object), "

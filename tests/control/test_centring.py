@@ -14,6 +14,8 @@ def test_object_grasps_follow_chains_and_stop_at_gaps_and_the_radius():
     own = object_grasps(pts, 0, link_m=0.03, radius_m=0.07)
     assert sorted(own.tolist()) == [0, 1, 2, 3]
     assert object_grasps(pts, 4, 0.03, 0.07).tolist() == [4]
+    twin = np.vstack([pts, pts[4:5]])                         # a second grasp at the same point
+    assert sorted(object_grasps(twin, 4, 0.03, 0.07).tolist()) == [4, 6]
 
 
 def test_the_centre_of_a_body_does_not_slide_with_the_grasp_picked():
