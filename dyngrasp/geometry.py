@@ -55,13 +55,16 @@ def rotation_angle(R_a: np.ndarray, R_b: np.ndarray) -> float:
     return float(np.arccos(np.clip(cos, -1.0, 1.0)))
 
 
+def rotation_angles(R1: np.ndarray, R2: np.ndarray) -> np.ndarray:
+    """(N1, N2) angles (rad) between every rotation of R1 (N1, 3, 3) and every one of R2."""
+    tr = np.einsum("aij,bij->ab", R1, R2)
+    return np.arccos(np.clip((tr - 1) / 2, -1.0, 1.0))
+
+
 def grasp_angles(R1: np.ndarray, R2: np.ndarray) -> np.ndarray:
-    """(N1, N2) angles (rad) between grasp rotations (N1, 3, 3) and (N2, 3, 3), the smaller of
-    the two half turns about the approach (x): a parallel gripper turned so is the same grasp."""
-    def angles(A: np.ndarray, B: np.ndarray) -> np.ndarray:
-        tr = np.einsum("aij,bij->ab", A, B)
-        return np.arccos(np.clip((tr - 1) / 2, -1.0, 1.0))
-    return np.minimum(angles(R1, R2), angles(R1, R2 @ rot_x(np.pi)))
+    """`rotation_angles` between grasp rotations, the smaller of the two half turns about the
+    approach (x): a parallel gripper turned so is the same grasp."""
+    return np.minimum(rotation_angles(R1, R2), rotation_angles(R1, R2 @ rot_x(np.pi)))
 
 
 def rotation_log(R: np.ndarray) -> np.ndarray:

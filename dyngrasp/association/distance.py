@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from dyngrasp.geometry import grasp_angles
+from dyngrasp.geometry import grasp_angles, rotation_angles
 
 
 def grasp_distances(obj_T_g1: np.ndarray, obj1: np.ndarray, obj_T_g2: np.ndarray,
@@ -15,11 +15,7 @@ def grasp_distances(obj_T_g1: np.ndarray, obj1: np.ndarray, obj_T_g2: np.ndarray
     (N,) object ids (-1: on no object, infinite to everything). symmetric: a parallel gripper
     turned half a turn about its approach is the same grasp, so dR is the smaller of the two."""
     t = np.linalg.norm(obj_T_g1[:, None, :3, 3] - obj_T_g2[None, :, :3, 3], axis=-1)
-    if symmetric:
-        dR = grasp_angles(obj_T_g1[:, :3, :3], obj_T_g2[:, :3, :3])
-    else:
-        tr = np.einsum("aij,bij->ab", obj_T_g1[:, :3, :3], obj_T_g2[:, :3, :3])
-        dR = np.arccos(np.clip((tr - 1) / 2, -1.0, 1.0))
+    dR = (grasp_angles if symmetric else rotation_angles)(obj_T_g1[:, :3, :3], obj_T_g2[:, :3, :3])
     d = t / w_max_m + gamma * dR / np.pi
     same = (obj1[:, None] == obj2[None, :]) & (obj1[:, None] >= 0)
     return np.where(same, d, np.inf)

@@ -101,8 +101,8 @@ class DynamicGraspController:
         self.goal = MotionGoal(base_T_ready.copy(), np.zeros(6))
         self.gripper_action: str | None = "open"
         self._reset_track()
-        self._wrist_yaw = self._neutral_yaw = tool_yaw(base_T_ready[:3, :3])
-        self._tcp_xy = base_T_ready[:2, 3].copy()
+        self._neutral_yaw = tool_yaw(base_T_ready[:3, :3])
+        self._tcp_now = base_T_ready.copy()   # the latest TCP pose the controller was given
         self._state_since = 0.0
         self._closing = self._releasing = False
         self._close_started_s = self._release_started_s = 0.0
@@ -170,8 +170,7 @@ class DynamicGraspController:
             return
         grasps, features = self._usable(result)
         stamp_s = result.stamp_ns * 1e-9
-        self._wrist_yaw = tool_yaw(base_T_tcp_now[:3, :3])
-        self._tcp_xy = base_T_tcp_now[:2, 3].copy()
+        self._tcp_now = base_T_tcp_now.copy()
         if self.state is State.GRASPING:
             # Keep refining the grasp target while the fingers close, if the track holds.
             idx = self._associate(grasps, features, stamp_s)
@@ -226,7 +225,8 @@ class DynamicGraspController:
     def _set_pregrasp_goal(self, base_T_tcp_pred: np.ndarray) -> None:
         goal = pregrasp_pose(base_T_tcp_pred, self.cfg.pregrasp_distance_m)
         # Within the trigger's reach in xy the TCP comes down to the plain pre-grasp.
-        miss = max(float(np.linalg.norm(goal[:2, 3] - self._tcp_xy)) - self.cfg.trigger_xy_distance_m, 0.0)
+        miss = max(float(np.linalg.norm(goal[:2, 3] - self._tcp_now[:2, 3]))
+                   - self.cfg.trigger_xy_distance_m, 0.0)
         goal[2, 3] += min(self.cfg.approach_cone * miss, self.cfg.approach_cone_max_m)
         self.goal = MotionGoal(goal, self._prediction_twist())
 
@@ -271,7 +271,7 @@ class DynamicGraspController:
         # Keep the grasp's tilt, turn it to the predicted yaw, on the half turn the wrist can
         # reach (a restarted filter may hold either one).
         tcp_yaw = tool_yaw(tcp[:3, :3])
-        yaw = wrist_yaw_goal(pred.yaw, self._wrist_yaw, self._neutral_yaw,
+        yaw = wrist_yaw_goal(pred.yaw, tool_yaw(self._tcp_now[:3, :3]), self._neutral_yaw,
                              np.radians(self.cfg.wrist_yaw_limit_deg))
         tcp[:3, :3] = rot_z(yaw - tcp_yaw) @ tcp[:3, :3]
         return tcp
@@ -291,8 +291,7 @@ class DynamicGraspController:
         """Advance timed transitions; returns the goal the servo follows now."""
         cfg, since = self.cfg, now_s - self._state_since
         self.gripper_action = None
-        self._wrist_yaw = tool_yaw(base_T_tcp_now[:3, :3])
-        self._tcp_xy = base_T_tcp_now[:2, 3].copy()
+        self._tcp_now = base_T_tcp_now.copy()
         if self.state is State.TRACKING and not self._coasting \
                 and now_s - self._last_check_s >= cfg.trigger_check_period_s:
             self._try_trigger(now_s, base_T_tcp_now)

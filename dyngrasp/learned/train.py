@@ -87,8 +87,9 @@ def evaluate(net: GeometryNet, data: GeometryDataset, frames: list[int], seeds_n
 
 
 def train(cfg: GeometryTrainConfig, progress: bool = True, export: Path | None = None) -> dict:
-    """Trains (from `cfg.init`'s weights when given; resuming from out/last.pt when there), writes out/metrics.jsonl and checkpoints,
-    and, with `export`, the inference weights there. Returns the last metrics."""
+    """Trains (from `cfg.init`'s weights when given; resuming from out/last.pt when there),
+    writes out/metrics.jsonl and checkpoints, and, with `export`, the inference weights there.
+    Returns the last metrics."""
     torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed)
     out = Path(cfg.out).expanduser()
