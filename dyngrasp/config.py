@@ -125,6 +125,9 @@ class SimConfig(_Section):
     timestep_s: float = Field(0.001, gt=0, le=0.004, description="Above 4 ms wet fish slip out.")
     noslip_iterations: int = Field(2, ge=0, le=10)
     impratio: float = Field(10.0, ge=1)
+    integrator: Literal["Euler", "implicitfast", "implicit", "RK4"] = Field(
+        "Euler", description="MuJoCo integrator. Euler (joint damping implicit) is 3x cheaper "
+        "than implicitfast here, which differentiates the fish's fluid drag every step.")
     tank: TankConfig = TankConfig()
     fish: FishConfig = FishConfig()
 

@@ -39,7 +39,7 @@ class RobotModel:
         self.q_min = self.model.lowerPositionLimit.copy()
         self.q_max = self.model.upperPositionLimit.copy()
         self.v_max = np.array(spec.numeric("joint_velocity_limits").data, dtype=float)
-        self.tau_max = np.array([spec.actuator(n).ctrlrange[1] for n in ARM_JOINTS])
+        self.tau_max = np.array([spec.actuator(n).forcerange[1] for n in ARM_JOINTS])
         self.q_home = np.array(self.cfg.q_home, dtype=float)
         self.q_ready = np.array(self.cfg.q_ready, dtype=float)
 

@@ -10,10 +10,14 @@ from robots.model import ARM_JOINTS, FINGER_JOINTS
 
 
 class MujocoArmDriver:
-    """Joint PD around commanded (q, qd), run every physics step (1 kHz).
+    """Joint PD around commanded (q, qd) on every physics step (1 kHz), inside MuJoCo.
 
-    Gravity is compensated inside MuJoCo (body gravcomp routed through the actuators), and the
-    commanded velocity is fed forward: a position-only loop sags and lags.
+    Each arm actuator's affine bias is set to (0, -kp, -kd) and a command writes
+    ctrl = kp q_cmd + kd qd_cmd, so MuJoCo applies tau = kp (q_cmd - q) + kd (qd_cmd - qd),
+    limited to the actuator's force range, without a Python call per step (and with the
+    damping term integrated implicitly). Gravity is compensated inside MuJoCo (body gravcomp
+    routed through the actuators), and the commanded velocity is fed forward: a position-only
+    loop sags and lags.
     """
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, cfg: ArmDriverConfig):
@@ -21,11 +25,18 @@ class MujocoArmDriver:
         self.qpos_adr = np.array([model.joint(n).qposadr[0] for n in ARM_JOINTS])
         self.dof_adr = np.array([model.joint(n).dofadr[0] for n in ARM_JOINTS])
         self.act_ids = np.array([model.actuator(n).id for n in ARM_JOINTS])
-        self.tau_max = model.actuator_ctrlrange[self.act_ids, 1].copy()
+        if not (model.actuator_forcelimited[self.act_ids].all()
+                and (model.actuator_biastype[self.act_ids] == mujoco.mjtBias.mjBIAS_AFFINE).all()):
+            raise ValueError("arm actuators must be force-limited <general biastype='affine'> "
+                             "(see robots/rizon4/rizon4.xml)")
+        self.tau_max = model.actuator_forcerange[self.act_ids, 1].copy()
         self.kp = np.asarray(cfg.kp, dtype=float)
         self.kd = np.asarray(cfg.kd, dtype=float)
-        self.q_cmd = self.q.copy()
-        self.qd_cmd = np.zeros(len(ARM_JOINTS))
+        model.actuator_gainprm[self.act_ids, 0] = 1.0
+        model.actuator_biasprm[self.act_ids, :3] = np.stack(
+            [np.zeros_like(self.kp), -self.kp, -self.kd], axis=1)
+        model.actuator_ctrllimited[self.act_ids] = 0
+        self.command(self.q, np.zeros(len(ARM_JOINTS)))
 
     @property
     def q(self) -> np.ndarray:
@@ -41,18 +52,11 @@ class MujocoArmDriver:
         """Set the joint position (rad) and velocity (rad/s) to track until the next command."""
         self.q_cmd = np.asarray(q, dtype=float).copy()
         self.qd_cmd = np.asarray(qd, dtype=float).copy()
+        self.data.ctrl[self.act_ids] = self.kp * self.q_cmd + self.kd * self.qd_cmd
 
     def hold(self) -> None:
         """Watchdog behaviour: stay where the arm is now."""
-        self.q_cmd = self.q
-        self.qd_cmd[:] = 0.0
-
-    def apply(self) -> None:
-        """Write the joint torques for this physics step."""
-        d = self.data
-        tau = (self.kp * (self.q_cmd - d.qpos[self.qpos_adr])
-               + self.kd * (self.qd_cmd - d.qvel[self.dof_adr]))
-        d.ctrl[self.act_ids] = np.clip(tau, -self.tau_max, self.tau_max)
+        self.command(self.q, np.zeros(len(ARM_JOINTS)))
 
     def set_state(self, q: np.ndarray) -> None:
         """Teleport the arm (for resets only): position q, at rest, commanded to stay."""

@@ -9,6 +9,7 @@ import numpy as np
 
 from dyngrasp.config import CameraConfig, CameraNoiseConfig
 from dyngrasp.perception.frame import RGBDFrame
+from sim_fish.gl_rgbd import RGBDRenderer
 from sim_fish.noise import L515Noise
 from sim_fish.scene import WATER_GROUP
 
@@ -54,10 +55,10 @@ class WristCamera:
         self.mode = mode
         self._renderer = None
         if mode == "gl":
-            self._renderer = mujoco.Renderer(model, cfg.height_px, cfg.width_px)
-            self._opt = mujoco.MjvOption()
-            self._opt.geomgroup[WATER_GROUP] = 0
-            self._opt.sitegroup[:] = 0  # sites are markers, not surfaces
+            opt = mujoco.MjvOption()
+            opt.geomgroup[WATER_GROUP] = 0
+            opt.sitegroup[:] = 0  # sites are markers, not surfaces
+            self._renderer = RGBDRenderer(model, self.cam_id, cfg.height_px, cfg.width_px, opt)
         else:
             u, v = np.meshgrid(np.arange(cfg.width_px), np.arange(cfg.height_px))
             rays = np.stack([(u - self.K[0, 2]) / self.K[0, 0], (v - self.K[1, 2]) / self.K[1, 1],
@@ -76,16 +77,6 @@ class WristCamera:
         T[:3, :3] = self.data.cam_xmat[self.cam_id].reshape(3, 3) @ MJCAM_R_CVCAM
         T[:3, 3] = self.data.cam_xpos[self.cam_id]
         return T
-
-    def _render_gl(self) -> tuple[np.ndarray, np.ndarray]:
-        r = self._renderer
-        r.disable_depth_rendering()
-        r.update_scene(self.data, self.cam_id, scene_option=self._opt)
-        rgb = r.render().copy()
-        r.enable_depth_rendering()
-        r.update_scene(self.data, self.cam_id, scene_option=self._opt)
-        depth = r.render().astype(np.float32)
-        return rgb, depth
 
     def _render_rays(self, world_T_cam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         h, w = self.cfg.height_px, self.cfg.width_px
@@ -106,7 +97,8 @@ class WristCamera:
     def capture(self, stamp_ns: int) -> RGBDFrame:
         """One noisy RGB-D frame of the current simulation state."""
         world_T_cam = self.world_T_cam()
-        rgb, depth = self._render_gl() if self.mode == "gl" else self._render_rays(world_T_cam)
+        rgb, depth = (self._renderer.render(self.data) if self.mode == "gl"
+                      else self._render_rays(world_T_cam))
         depth[(depth < self.cfg.min_range_m) | (depth > self.cfg.max_range_m)] = 0.0
         below = self._below_water(depth, world_T_cam)
         noisy = self.noise.apply(depth, self.K, below)

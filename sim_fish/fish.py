@@ -78,14 +78,16 @@ class FishSchool:
             self.next_change_s[i] = max(self.next_change_s[i], now_s + 0.4)
 
         mass, inertia = self.mass, self.inertia
+        yaw_err = wrap_angle(self.yaw_des - yaw)
+        # A fish turns before it swims on: thrust fades with the heading error (none beyond a
+        # right angle), so that one turned back from a wall does not jam itself into the corner.
         thrust = np.clip(mass * 6.0 * (self.speed_des - speed) + 0.05 * self.speed_des,
-                         0.0, self.cfg.max_thrust_n) * frac
+                         0.0, self.cfg.max_thrust_n) * frac * np.maximum(np.cos(yaw_err), 0.0)
         force = np.zeros((self.n, 3))
         force[:, :2] = thrust[:, None] * heading[:, :2]
         z_des = self.tank.water_z - self.depth_des
         force[:, 2] = frac * mass * (40.0 * (z_des - pos[:, 2]) - 8.0 * v_world[:, 2])
         torque = np.zeros((self.n, 3))
-        yaw_err = wrap_angle(self.yaw_des - yaw)
         torque[:, 2] = inertia[:, 2] * (60.0 * yaw_err - 12.0 * w_world[:, 2])
         # Self-righting about roll and pitch (the robot fish's keel): z_body x z_world.
         z_body = R[:, :, 2]

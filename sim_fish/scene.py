@@ -90,7 +90,7 @@ def build_scene_xml(cfg: CellConfig, fish_poses: list[tuple[np.ndarray, float]])
     return f"""
 <mujoco model="dyngrasp_fish_tank">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="{sim.timestep_s}" integrator="implicitfast" cone="elliptic"
+  <option timestep="{sim.timestep_s}" integrator="{sim.integrator}" cone="elliptic"
           impratio="{sim.impratio}" noslip_iterations="{sim.noslip_iterations}"
           density="{tank.fluid_density}" viscosity="{tank.fluid_viscosity}"/>
   <visual>

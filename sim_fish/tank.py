@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import mujoco
@@ -91,16 +92,27 @@ class FishTank:
         return int(round(self.data.time * 1e9))
 
     def step(self, n: int = 1) -> None:
-        """Advance n physics steps (drivers, fish behaviour, success detection included)."""
+        """Advance n physics steps (drivers, fish behaviour, success detection included).
+
+        MuJoCo runs the arm's PD loop itself, so the steps between two events (a fish
+        behaviour update, a success check, a step of a moving gripper's ramp) go to mj_step
+        in one call.
+        """
         m, d = self.model, self.data
-        for _ in range(n):
+        dt = self.dt_s
+        while n > 0:
             t = d.time
             if t >= self._next_behaviour_s:
                 self.school.update(t)
                 self._next_behaviour_s = t + BEHAVIOUR_PERIOD_S
-            self.arm.apply()
-            self.gripper.apply(self.dt_s)
-            mujoco.mj_step(m, d)
+            chunk = 1
+            if not self.gripper.is_moving:
+                # Steps until the next event is due (its check passes at time >= due).
+                due = min(self._next_behaviour_s, self._next_success_s)
+                chunk = min(n, max(1, math.ceil((due - t) / dt - 1e-6)))
+            self.gripper.apply(dt)
+            mujoco.mj_step(m, d, chunk)
+            n -= chunk
             if d.time >= self._next_success_s:
                 for fish in self.catches.update(d.time):
                     self.school.stop(fish)

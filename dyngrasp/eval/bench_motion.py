@@ -4,6 +4,7 @@ the simulation's real-time factor."""
 from __future__ import annotations
 
 import gc
+import math
 import time
 
 import numpy as np
@@ -147,7 +148,8 @@ def bench_realtime_factor(cfg: CellConfig, duration_s: float, seed: int) -> dict
         if tank.time_s >= next_frame:
             tank.capture()
             next_frame += frame_period
-        tank.step(1)
+        # The arm's 1 kHz loop runs inside mj_step: step straight to the next frame.
+        tank.step(max(1, math.ceil((min(next_frame, duration_s) - tank.time_s) / tank.dt_s - 1e-6)))
     wall = time.perf_counter() - start
     mode = tank.camera.mode
     tank.close()

@@ -120,14 +120,16 @@
   </worldbody>
 
   <actuator>
-    <!-- Joint torques; the arm driver closes the position/velocity loop at 1 kHz. -->
-    <motor name="joint1" joint="joint1" ctrlrange="-123 123"/>
-    <motor name="joint2" joint="joint2" ctrlrange="-123 123"/>
-    <motor name="joint3" joint="joint3" ctrlrange="-64 64"/>
-    <motor name="joint4" joint="joint4" ctrlrange="-64 64"/>
-    <motor name="joint5" joint="joint5" ctrlrange="-39 39"/>
-    <motor name="joint6" joint="joint6" ctrlrange="-39 39"/>
-    <motor name="joint7" joint="joint7" ctrlrange="-39 39"/>
+    <!-- Joint torques tau = ctrl + biasprm . (1, q, qd), limited to forcerange. Alone (bias 0)
+         these are plain torque motors; the simulated arm driver sets the bias to (0, -kp, -kd)
+         so that MuJoCo closes its joint PD loop on every physics step. -->
+    <general name="joint1" joint="joint1" biastype="affine" forcerange="-123 123"/>
+    <general name="joint2" joint="joint2" biastype="affine" forcerange="-123 123"/>
+    <general name="joint3" joint="joint3" biastype="affine" forcerange="-64 64"/>
+    <general name="joint4" joint="joint4" biastype="affine" forcerange="-64 64"/>
+    <general name="joint5" joint="joint5" biastype="affine" forcerange="-39 39"/>
+    <general name="joint6" joint="joint6" biastype="affine" forcerange="-39 39"/>
+    <general name="joint7" joint="joint7" biastype="affine" forcerange="-39 39"/>
     <!-- Finger positions (m) with the grip force capped; the driver ramps the setpoint
          over the configured closing time. forcerange is rewritten from the gripper config. -->
     <position name="finger_left" joint="finger_left" kp="3000" kv="30" ctrlrange="0 0.0425"

@@ -120,3 +120,63 @@ def test_noise_is_seeded_and_configurable():
     err = np.abs(a[valid] - clean[valid])
     assert 0.001 < np.median(err) < 0.01  # flying pixels make the tail heavy, not the median
     assert (a == 0).mean() > (clean == 0).mean()  # dropouts
+
+
+def test_one_pass_rgbd_matches_mujocos_two_pass_renderer(cfg):
+    import mujoco
+
+    from sim_fish.camera import gl_available
+
+    if not gl_available():
+        pytest.skip("no offscreen GL here")
+    tank = FishTank(cfg, seed=3)
+    tank.step(200)
+    cam = tank.camera
+    rgb, depth = cam._renderer.render(tank.data)
+    ref = mujoco.Renderer(tank.model, cfg.robot.camera.height_px, cfg.robot.camera.width_px)
+    ref.update_scene(tank.data, cam.cam_id, scene_option=cam._renderer.option)
+    np.testing.assert_array_equal(rgb, ref.render())
+    ref.enable_depth_rendering()
+    ref.update_scene(tank.data, cam.cam_id, scene_option=cam._renderer.option)
+    np.testing.assert_allclose(depth, ref.render(), rtol=1e-6)
+    ref.close()
+    tank.close()
+
+
+def test_steps_in_one_call_equal_steps_one_at_a_time(cfg):
+    a, b = FishTank(cfg, seed=5), FishTank(cfg, seed=5)
+    q = a.arm.q + 0.05
+    for tank in (a, b):
+        tank.arm.command(q, np.zeros(7))
+    a.step(137)
+    for _ in range(137):
+        b.step(1)
+    for tank in (a, b):
+        tank.gripper.close()   # a moving gripper ramps its setpoint every step
+    a.step(45)
+    for _ in range(45):
+        b.step(1)
+    assert a.time_s == b.time_s
+    np.testing.assert_array_equal(a.data.qpos, b.data.qpos)
+    np.testing.assert_array_equal(a.data.qvel, b.data.qvel)
+    a.close()
+    b.close()
+
+
+def test_arm_driver_applies_the_joint_pd_inside_mujoco(cfg):
+    import mujoco
+
+    tank = FishTank(cfg, seed=0)
+    arm = tank.arm
+    rng = np.random.default_rng(0)
+    tank.data.qvel[arm.dof_adr] = rng.uniform(-0.5, 0.5, 7)
+    q_cmd, qd_cmd = arm.q + rng.uniform(-0.02, 0.02, 7), rng.uniform(-0.3, 0.3, 7)
+    arm.command(q_cmd, qd_cmd)
+    mujoco.mj_forward(tank.model, tank.data)
+    tau = arm.kp * (q_cmd - arm.q) + arm.kd * (qd_cmd - arm.qd)
+    np.testing.assert_allclose(tank.data.actuator_force[arm.act_ids],
+                               np.clip(tau, -arm.tau_max, arm.tau_max), rtol=1e-9, atol=1e-9)
+    arm.command(arm.q + 1.0, np.zeros(7))   # far off: the torque saturates at the limit
+    mujoco.mj_forward(tank.model, tank.data)
+    np.testing.assert_allclose(np.abs(tank.data.actuator_force[arm.act_ids]), arm.tau_max)
+    tank.close()
