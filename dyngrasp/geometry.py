@@ -93,7 +93,11 @@ def is_finite_T(T: np.ndarray) -> bool:
     if T.shape != (4, 4) or not np.isfinite(T).all():
         return False
     R = T[:3, :3]
-    return bool(np.abs(R.T @ R - _EYE3).max() < 1e-6 and np.linalg.det(R) > 0)
+    if np.abs(R.T @ R - _EYE3).max() >= 1e-6:
+        return False
+    # Orthonormal: the determinant is +-1; scalar arithmetic, as this runs on every servo target.
+    a, b, c, d, e, f, g, h, i = R.ravel().tolist()
+    return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g) > 0.0
 
 
 def grasp_rotations(approaches: np.ndarray, angles: int) -> np.ndarray:

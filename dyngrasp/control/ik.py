@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
 from dyngrasp.config import IKConfig
+from dyngrasp.control.kernels import damped_pinv, dls_step
 from dyngrasp.exceptions import IKError
 from robots.model import RobotModel
 
@@ -32,14 +33,14 @@ def pose_error(base_T_tcp: np.ndarray, base_T_target: np.ndarray) -> np.ndarray:
     return err
 
 
-@dataclass(frozen=True)
-class Linearization:
+class Linearization(NamedTuple):
     """Kinematics at one q: base_T_tcp, 6x7 Jacobian (base frame), its damped pseudo-inverse,
-    and the Jacobian condition number."""
+    the nullspace projector I - J_pinv J, and the Jacobian condition number."""
 
     base_T_tcp: np.ndarray
     J: np.ndarray
     J_pinv: np.ndarray
+    N: np.ndarray
     cond: float
 
 
@@ -58,33 +59,18 @@ class DifferentialIK:
         self.posture = robot.q_ready.copy() if posture is None else np.asarray(posture, float)
         self.q_lo = robot.q_min + self.cfg.joint_margin_rad
         self.q_hi = robot.q_max - self.cfg.joint_margin_rad
-        self._eye6 = np.eye(6)
-        self._eye7 = np.eye(robot.nq)
-
-    def damping(self, manipulability: float) -> float:
-        """lambda^2 for a manipulability sqrt(det(J J^T))."""
-        w0 = self.cfg.manipulability_threshold
-        if manipulability >= w0:
-            return self.cfg.damping_min
-        return self.cfg.damping_min + self.cfg.damping_max * (1.0 - manipulability / w0) ** 2
 
     def linearize(self, q: np.ndarray) -> Linearization:
-        """TCP pose, Jacobian, damped pseudo-inverse and conditioning at q."""
+        """TCP pose, Jacobian, damped pseudo-inverse, nullspace projector and conditioning at q."""
         base_T_tcp, J = self.robot.fk_and_jacobian(q)
-        JJt = J @ J.T
-        eig = np.linalg.eigvalsh(JJt)
-        lam_min = float(eig[0])
-        if lam_min > 0.0:
-            manip = math.sqrt(float(eig.prod()))
-            cond = math.sqrt(float(eig[-1]) / lam_min)
-        else:
-            manip, cond = 0.0, math.inf
-        J_pinv = J.T @ np.linalg.inv(JJt + self.damping(manip) * self._eye6)
-        return Linearization(base_T_tcp, J, J_pinv, cond)
+        cfg = self.cfg
+        J_pinv, N, cond = damped_pinv(J, cfg.damping_min, cfg.damping_max,
+                                      cfg.manipulability_threshold)
+        return Linearization(base_T_tcp, J, J_pinv, N, cond)
 
     def nullspace_step(self, q: np.ndarray, lin: Linearization, gain: float) -> np.ndarray:
         """Joint step toward the posture that leaves the TCP still (to first order)."""
-        return (self._eye7 - lin.J_pinv @ lin.J) @ (gain * (self.posture - q))
+        return lin.N @ (gain * (self.posture - q))
 
     def step(self, q: np.ndarray, base_T_target: np.ndarray, posture_gain: float | None = None
              ) -> tuple[np.ndarray, np.ndarray, Linearization]:
@@ -92,14 +78,14 @@ class DifferentialIK:
 
         posture_gain is the fraction of the posture error removed per step (config default).
         """
-        lin = self.linearize(q)
-        err = pose_error(lin.base_T_tcp, base_T_target)
-        gain = self.cfg.posture_gain if posture_gain is None else posture_gain
-        dq = lin.J_pinv @ err + self.nullspace_step(q, lin, gain)
-        peak = abs(dq).max()
-        if peak > self.cfg.max_step_rad:
-            dq *= self.cfg.max_step_rad / peak
-        return np.minimum(np.maximum(q + dq, self.q_lo), self.q_hi), err, lin
+        base_T_tcp, J = self.robot.fk_and_jacobian(q)
+        cfg = self.cfg
+        rotation_error = pin.log3(base_T_target[:3, :3] @ base_T_tcp[:3, :3].T)
+        q_next, err, J_pinv, N, cond = dls_step(
+            q, J, base_T_tcp, base_T_target, rotation_error, self.posture,
+            cfg.posture_gain if posture_gain is None else posture_gain, cfg.damping_min,
+            cfg.damping_max, cfg.manipulability_threshold, cfg.max_step_rad, self.q_lo, self.q_hi)
+        return q_next, err, Linearization(base_T_tcp, J, J_pinv, N, cond)
 
     def solve(self, base_T_target: np.ndarray, q0: np.ndarray,
               max_iterations: int | None = None) -> IKResult:

@@ -8,6 +8,8 @@ import math
 import numpy as np
 import pinocchio as pin
 
+from dyngrasp.control.kernels import chase
+
 
 class CartesianReference:
     """Acceleration-limited chase of a (possibly moving) TCP goal in the base frame.
@@ -32,20 +34,8 @@ class CartesianReference:
     def step(self, base_T_goal: np.ndarray, goal_velocity: np.ndarray) -> None:
         """Advance one tick toward the goal pose moving at goal_velocity (m/s, base frame)."""
         dt = self.dt_s
-        dp = base_T_goal[:3, 3] - self.T[:3, 3]
-        dist = math.sqrt(float(dp @ dp))
-        approach = min(self.gain * dist, math.sqrt(2.0 * self.a_max * dist) * 0.9)
-        v_des = goal_velocity + (dp * (approach / dist) if dist > 1e-12 else 0.0)
-        speed = math.sqrt(float(v_des @ v_des))
-        if speed > self.v_max:
-            v_des *= self.v_max / speed
-        dv = v_des - self.v
-        dv_norm = math.sqrt(float(dv @ dv))
-        if dv_norm > self.a_max * dt:
-            dv *= self.a_max * dt / dv_norm
-        self.a = dv / dt
-        self.v = self.v + dv
-        self.T[:3, 3] += self.v * dt
+        self.a = chase(self.T, self.v, base_T_goal, goal_velocity, dt, self.v_max, self.a_max,
+                       self.gain)
 
         dr = pin.log3(base_T_goal[:3, :3] @ self.T[:3, :3].T)
         ang = math.sqrt(float(dr @ dr))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -11,6 +12,7 @@ from ruckig import (ControlInterface, InputParameter, OutputParameter, Result, R
 
 from dyngrasp.config import IKConfig, ServoConfig
 from dyngrasp.control.ik import DifferentialIK
+from dyngrasp.control.kernels import velocity_reference, within_limits
 from dyngrasp.control.reference import CartesianReference
 from dyngrasp.control.safety import ServoStatus, WorkspaceBox, scale_uniformly, singularity_scale
 from dyngrasp.exceptions import InvalidTargetError
@@ -70,6 +72,7 @@ class Servo:
         self._inp.synchronization = Synchronization.No
         self._inp.max_acceleration = self.a_max
         self._inp.max_jerk = np.asarray(self.cfg.max_jerk, dtype=float)
+        self._speed_scale = math.nan  # the v_max scale last given to Ruckig
         self._zeros = np.zeros(n)
         self._posture_gain_per_step = (self.cfg.posture_gain_per_s * self.dt_s
                                        / self.cfg.ik_iterations_per_tick)
@@ -86,6 +89,7 @@ class Servo:
         self.q = np.asarray(q, dtype=float).copy()
         self.qd = self._zeros.copy() if qd is None else np.asarray(qd, dtype=float).copy()
         self.qdd = self._zeros.copy()
+        self._state_is_ruckigs = False
         self.q_ik = np.clip(self.q, self.ik.q_lo, self.ik.q_hi)
         self._target: CartesianTarget | None = None
         self.reference.reset(self.robot.base_T_tcp(self.q_ik))
@@ -141,8 +145,6 @@ class Servo:
         for _ in range(self.cfg.ik_iterations_per_tick):
             q_ik, _, lin = self.ik.step(q_ik, ref.T, self._posture_gain_per_step)
         self.q_ik = q_ik
-        # The posture pull is part of how q_ik moves, so it is part of the feed-forward.
-        qd_ff = lin.J_pinv @ twist + self.ik.nullspace_step(q_ik, lin, self.cfg.posture_gain_per_s)
 
         # Approaching or leaving is judged by where this step goes, not by the last tick: after
         # a halt the arm stands still and only the step can show the way out.
@@ -155,43 +157,35 @@ class Servo:
         if sing_status is not ServoStatus.NO_WARNING:
             status = sing_status
 
-        at_lo = q_ik <= self.ik.q_lo + 1e-9
-        at_hi = q_ik >= self.ik.q_hi - 1e-9
-        if at_lo.any() or at_hi.any():
-            qd_ff[(at_lo & (qd_ff < 0)) | (at_hi & (qd_ff > 0))] = 0.0
+        # The posture pull is part of how q_ik moves, so it is part of the feed-forward.
+        speed_scale = max(scale, 1e-3)
+        v_max = self.v_max * speed_scale
+        qd_ref, qdd_ref, at_bound, in_deadband = velocity_reference(
+            self.q, self.qd, q_ik, self.ik.q_lo, self.ik.q_hi, lin.J_pinv, lin.N, ref.twist, ref.a,
+            self.ik.posture, self.cfg.posture_gain_per_s, v_max,
+            self._a_ff_max, self.cfg.position_gain_per_s, self.cfg.deadband_rad, self.a_max,
+            self._q_stop_lo, self._q_stop_hi)
+        if at_bound:
             status = ServoStatus.JOINT_BOUND
-
-        v_max = self.v_max * max(scale, 1e-3)
-        qd_ff = scale_uniformly(qd_ff, 0.95 * v_max)
-        qdd_ff = np.minimum(np.maximum(lin.J_pinv[:, :3] @ ref.a, -self._a_ff_max), self._a_ff_max)
-
-        error = q_ik - self.q
-        db = self.cfg.deadband_rad
-        if abs(error).max() < db and abs(qd_ff).max() < db and abs(self.qd).max() < db:
+        if in_deadband:
             return self._emit(ServoStatus.DEADBAND_HOLD, self.q, self._zeros, self._zeros)
-
-        qd_ref = scale_uniformly(qd_ff + self.cfg.position_gain_per_s * error, 0.95 * v_max)
-        qd_ref = np.minimum(np.maximum(qd_ref, -self._brake_speed(self.q - self._q_stop_lo)),
-                            self._brake_speed(self._q_stop_hi - self.q))
-        return self._plan(qd_ref, qdd_ff, v_max, status)
+        return self._plan(qd_ref, qdd_ref, speed_scale, status)
 
     # --- helpers ------------------------------------------------------------------------------
 
-    def _brake_speed(self, distance: np.ndarray) -> np.ndarray:
-        """Fastest speed (rad/s) from which a joint still stops within distance (rad).
-
-        The velocity interface knows no position limits; this keeps a joint from running
-        into its hard stop. 0.5 a_max leaves room for the jerk-limited ramp.
-        """
-        return np.sqrt(np.maximum(distance, 0.0) * self.a_max)
-
-    def _plan(self, qd_ref: np.ndarray, qdd_ref: np.ndarray, v_max: np.ndarray,
+    def _plan(self, qd_ref: np.ndarray, qdd_ref: np.ndarray, speed_scale: float,
               status: ServoStatus) -> JointCommand:
+        """Ruckig's next state toward the velocity reference, within speed_scale x v_max."""
         inp, out = self._inp, self._out
-        inp.current_position = self.q
-        inp.current_velocity = self.qd
-        inp.current_acceleration = self.qdd
-        inp.max_velocity = v_max
+        if self._state_is_ruckigs:
+            out.pass_to_input(inp)
+        else:
+            inp.current_position = self.q
+            inp.current_velocity = self.qd
+            inp.current_acceleration = self.qdd
+        if speed_scale != self._speed_scale:
+            inp.max_velocity = self.v_max * speed_scale
+            self._speed_scale = speed_scale
         inp.target_velocity = qd_ref
         inp.target_acceleration = qdd_ref
         try:
@@ -204,7 +198,7 @@ class Servo:
                 return self._emit(status, self.q, self._zeros, self._zeros)
             return self._decelerate(ServoStatus.RUCKIG_RECOVERY)
         return self._emit(status, np.array(out.new_position), np.array(out.new_velocity),
-                          np.array(out.new_acceleration))
+                          np.array(out.new_acceleration), from_ruckig=True)
 
     def _escape_singularity(self) -> JointCommand:
         """Halted at a singularity the Cartesian step cannot leave: move in joint space toward
@@ -214,7 +208,7 @@ class Servo:
         qd_ref = scale_uniformly(to_ready / self.dt_s, 0.1 * self.v_max)
         self.q_ik = np.clip(self.q, self.ik.q_lo, self.ik.q_hi)
         self.reference.reset(self.robot.base_T_tcp(self.q_ik))
-        return self._plan(qd_ref, self._zeros, self.v_max, ServoStatus.HALT_FOR_SINGULARITY)
+        return self._plan(qd_ref, self._zeros, 1.0, ServoStatus.HALT_FOR_SINGULARITY)
 
     def _decelerate(self, status: ServoStatus) -> JointCommand:
         """Brake to zero velocity within the acceleration/jerk limits, then hold."""
@@ -222,18 +216,19 @@ class Servo:
             # Stopped: hold exactly (Ruckig leaves ~1e-17 rad/s residuals that drift).
             cmd = self._emit(status, self.q, self._zeros, self._zeros)
         else:
-            cmd = self._plan(self._zeros, self._zeros, self.v_max, status)
+            cmd = self._plan(self._zeros, self._zeros, 1.0, status)
         self.q_ik = np.clip(self.q, self.ik.q_lo, self.ik.q_hi)
         self.reference.reset(self.robot.base_T_tcp(self.q_ik))
         return cmd
 
-    def _emit(self, status: ServoStatus, q: np.ndarray, qd: np.ndarray,
-              qdd: np.ndarray) -> JointCommand:
+    def _emit(self, status: ServoStatus, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
+              from_ruckig: bool = False) -> JointCommand:
         """Final guard, then remember the command: it is never beyond the hard limits."""
         robot = self.robot
-        if ((q < robot.q_min).any() or (q > robot.q_max).any()
-                or (abs(qd) > robot.v_max * (1 + 1e-6)).any()
-                or (abs(qdd) > self.a_max * (1 + 1e-3)).any()):
+        # Ruckig's own output can be handed back to it as the next input without conversions.
+        self._state_is_ruckigs = from_ruckig
+        if not within_limits(q, qd, qdd, robot.q_min, robot.q_max, robot.v_max, self.a_max):
+            self._state_is_ruckigs = False
             self.limit_violations += 1
             q = np.clip(q, robot.q_min, robot.q_max)
             qd = np.clip(qd, -robot.v_max, robot.v_max)
