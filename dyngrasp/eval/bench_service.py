@@ -149,6 +149,7 @@ def run(cfg: CellConfig, duration_s: float = 10.0, frames: int = 30, flood_hz: f
     cell.mkdir(parents=True, exist_ok=True)
     path = cell / "cell.json"
     path.write_text(cfg.model_dump_json())
+    sys.setswitchinterval(cfg.service.gil_switch_interval_s)   # this process plays the robot
     session = open_session(cfg.service, listen=True, robot=cfg.name, user="robot")
     nodes = [subprocess.Popen([sys.executable, "-m", "dyngrasp.cli", n, "--config", str(path)],
                               stdout=sys.stderr, stderr=sys.stderr) for n in ("control", "perceive")]
