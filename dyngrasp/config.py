@@ -248,7 +248,12 @@ class ControllerConfig(_Section):
     trigger_xy_distance_m: float = Field(0.02, gt=0, description="delta_t_xOy (paper: 2 cm).")
     trigger_angle_deg: float = Field(20.0, gt=0, le=180, description="delta_R (paper: 20 deg).")
     trigger_check_period_s: float = Field(0.01, gt=0, le=1, description=(
-        "Line 18 is also checked this often between perception frames (the TCP gets there later)."))
+        "Line 18 is also checked this often between perception frames (the TCP gets there "
+        "later), and the pre-grasp (with lead_s, the grasp too) moved to the new prediction."))
+    lead_s: float | None = Field(None, ge=0, le=1, description=(
+        "How far ahead of the predicted grasp the TCP is sent (pre-grasp, line 18, grasp). "
+        "None: the paper's, the gripper's closing time plus descend_time_s (the TCP waits where "
+        "the fish will be); small: the TCP moves with the fish and closes on it there."))
     perception_latency_s: float = Field(0.1, ge=0, le=2, description="Frame capture -> grasps ready.")
     descend_time_s: float = Field(0.1, ge=0, le=1, description="Pre-grasp -> grasp, part of the horizon.")
     close_distance_m: float = Field(0.01, gt=0, le=0.1, description=(
@@ -500,6 +505,10 @@ class ServiceConfig(_Section):
     robot_stale_s: float = Field(0.1, gt=0, le=5, description="Controller stops commanding after.")
     status_rate_hz: float = Field(5.0, ge=1, le=100, description="controller/status publish rate.")
     liveliness_lease_ms: int = Field(1000, ge=100, le=60000, description="Zenoh lease: how fast a dead node is seen.")
+    gil_switch_interval_s: float = Field(0.0005, gt=0, le=0.05, description=(
+        "Python's GIL hand-off interval in each node process (sys.setswitchinterval). At "
+        "Python's 5 ms a busy thread keeps Zenoh's callbacks, and the states and commands "
+        "they carry, waiting that long."))
     auth: AuthConfig = AuthConfig()
     tls: TlsConfig = TlsConfig()
 

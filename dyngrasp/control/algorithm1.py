@@ -96,7 +96,7 @@ class DynamicGraspController:
         self.region, self.water_z = target_region, water_z
         self.base_T_ready, self.base_T_drop = base_T_ready, base_T_drop
         self.on_event = on_event or (lambda e: None)
-        self.horizon_s = gripper.closing_time_s + cfg.descend_time_s
+        self.configure(cfg)
         self.state = State.READY
         self.goal = MotionGoal(base_T_ready.copy(), np.zeros(6))
         self.gripper_action: str | None = "open"
@@ -150,7 +150,8 @@ class DynamicGraspController:
     def configure(self, cfg: ControllerConfig) -> None:
         """Swap in validated parameters (the tracker and predictor keep theirs)."""
         self.cfg = cfg
-        self.horizon_s = self.gripper_cfg.closing_time_s + cfg.descend_time_s
+        self.horizon_s = (self.gripper_cfg.closing_time_s + cfg.descend_time_s if cfg.lead_s is None
+                          else cfg.lead_s)
 
     # --- perception (lines 6-25) ------------------------------------------------------------
 
@@ -281,9 +282,13 @@ class DynamicGraspController:
         return np.array([*p.velocity, 0.0, 0.0, p.yaw_rate])
 
     def _set_grasp_goal(self, now_s: float) -> None:
-        remaining = max(self.gripper_cfg.closing_time_s - (now_s - self._state_since), 0.0)
-        self.goal = MotionGoal(self._predicted_tcp(now_s + remaining + 0.5 * self.cfg.descend_time_s),
-                               self._prediction_twist())
+        if self.cfg.lead_s is None:   # where the fingers will have closed
+            remaining = max(self.gripper_cfg.closing_time_s - (now_s - self._state_since), 0.0)
+            lead = remaining + 0.5 * self.cfg.descend_time_s
+        else:
+            lead = self.cfg.lead_s
+        self._last_check_s = now_s
+        self.goal = MotionGoal(self._predicted_tcp(now_s + lead), self._prediction_twist())
 
     # --- servo-rate step ---------------------------------------------------------------------
 
@@ -292,10 +297,17 @@ class DynamicGraspController:
         cfg, since = self.cfg, now_s - self._state_since
         self.gripper_action = None
         self._tcp_now = base_T_tcp_now.copy()
-        if self.state is State.TRACKING and not self._coasting \
-                and now_s - self._last_check_s >= cfg.trigger_check_period_s:
-            self._try_trigger(now_s, base_T_tcp_now)
+        due = now_s - self._last_check_s >= cfg.trigger_check_period_s
+        if self.state is State.TRACKING and not self._coasting and due:
+            # Between frames the prediction moves on: line 18 again, else the new pre-grasp.
+            if not self._try_trigger(now_s, base_T_tcp_now):
+                self._set_pregrasp_goal(self.base_T_tcp_pred)
             since = now_s - self._state_since
+        elif self.state is State.GRASPING and due and cfg.lead_s is not None:
+            # Moving with the fish: its pose at now + lead. (The paper's goal, where the fish
+            # will be when the fingers have closed, stays put between frames: re-predicted here,
+            # the oracle pushed 2 fish in 8 attempts, seeds 0-1, against 0 in 6.)
+            self._set_grasp_goal(now_s)
         if self.state is State.GRASPING:
             near = np.linalg.norm(base_T_tcp_now[:3, 3] - self.goal.base_T_tcp[:3, 3]) \
                 < cfg.close_distance_m

@@ -292,3 +292,43 @@ def test_object_centring_measures_the_body_not_the_grasp_picked():
     pred = c.predictor.predict(0.7)
     assert pred.position[0] == pytest.approx(0.4 + 0.07, abs=0.02)
     assert pred.velocity[0] == pytest.approx(0.1, abs=0.05)
+
+
+def track_moving(c, v, frames=6, p0=(0.4, 0.0, -0.2), tcp=FAR_TCP):
+    """Frames at 30 Hz of one grasp moving at v (m/s); returns the last frame's time."""
+    for k in range(frames):
+        t = k / 30
+        c.on_perception(result([np.array(p0) + v * t], t), t, tcp)
+    return t
+
+
+def test_the_goal_follows_the_prediction_between_frames():
+    c = make_ctrl(PAPER)
+    v = np.array([0.1, 0.0, 0.0])
+    t = track_moving(c, v)
+    before = c.goal.base_T_tcp[:3, 3].copy()
+    c.step(t + 0.02, FAR_TCP, 0.085)                               # no new frame
+    assert c.goal.base_T_tcp[:3, 3] - before == pytest.approx(v * 0.02, abs=1e-9)
+
+
+@pytest.mark.parametrize("lead_s", [None, 0.05])
+def test_the_grasp_goal_moves_with_the_fish_at_the_lead(lead_s):
+    cfg = PAPER.model_copy(update={"lead_s": lead_s})
+    c = make_ctrl(cfg)
+    v = np.array([0.1, 0.0, 0.0])
+    t = track_moving(c, v, frames=4)
+    assert c.horizon_s == pytest.approx(0.4 if lead_s is None else lead_s)
+    c.step(t + 0.02, c.base_T_tcp_pred, 0.085)                    # the TCP is there: line 18
+    assert c.state is State.GRASPING
+    entry = c._state_since
+    for dt in (0.05, 0.2):                                         # no frames meanwhile
+        now = t + 0.02 + dt
+        c.step(now, c.goal.base_T_tcp, 0.085)
+        if lead_s is None:   # the paper's: where the fingers will have closed, from the entry
+            at = entry + 0.3 + 0.05
+        else:                # moving with the fish
+            at = now + lead_s
+        expect = np.array([0.4, 0.0, -0.2]) + v * at
+        tcp = c.goal.base_T_tcp[:3, 3]
+        assert tcp[:2] == pytest.approx(expect[:2], abs=1e-9)
+        assert c.goal.twist[:3] == pytest.approx(v)
