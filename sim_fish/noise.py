@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import njit
 
 from dyngrasp.config import CameraNoiseConfig
 
@@ -40,30 +43,54 @@ class L515Noise:
         """Noisy copy of a clean depth image (m; 0 = no return). below_water masks pixels whose
         surface lies under the water (they return weakly)."""
         cfg, rng = self.cfg, self.rng
-        out = depth.astype(np.float32).copy()
+        clean = np.ascontiguousarray(depth, dtype=np.float32)
         if not cfg.enabled:
-            return out
-        valid = out > 0
-        cos = incidence_cos(out, K)
+            return clean.copy()
+        below = np.zeros(clean.shape, dtype=np.bool_) if below_water is None else below_water
+        # numpy draws the random fields (fast in bulk); the kernel does the per-pixel rest.
+        u_edge = rng.random(clean.shape, dtype=np.float32)
+        u_drop = rng.random(clean.shape, dtype=np.float32)
+        gauss = rng.standard_normal(clean.shape, dtype=np.float32)
+        bias = float(rng.normal(0.0, cfg.bias_sigma_m))
+        return _noisy(clean, np.ascontiguousarray(below), u_edge, u_drop, gauss,
+                      float(K[0, 0]), float(K[1, 1]), float(K[0, 2]), float(K[1, 2]),
+                      cfg.sigma_base_m, cfg.sigma_quadratic, bias,
+                      float(np.cos(np.radians(cfg.grazing_dropout_deg))), cfg.random_dropout,
+                      cfg.water_dropout, cfg.flying_pixel_prob, cfg.edge_threshold_m)
 
-        # Flying pixels: at a depth edge the return mixes both sides.
-        dz = np.maximum(np.abs(np.diff(out, axis=1, prepend=out[:, :1])),
-                        np.abs(np.diff(out, axis=0, prepend=out[:1, :])))
-        edge = valid & (dz > cfg.edge_threshold_m)
-        fly = edge & (rng.random(out.shape, dtype=np.float32) < cfg.flying_pixel_prob)
-        if fly.any():
-            near = np.minimum(out, np.roll(out, 1, axis=1))
-            far = np.maximum(out, np.roll(out, 1, axis=1))
-            mix = rng.random(int(fly.sum())).astype(np.float32)
-            out[fly] = near[fly] + mix * (far[fly] - near[fly])
 
-        sigma = cfg.sigma_base_m + cfg.sigma_quadratic * out ** 2
-        out += rng.standard_normal(out.shape, dtype=np.float32) * sigma.astype(np.float32)
-        out += np.float32(rng.normal(0.0, cfg.bias_sigma_m))
+@njit(cache=True)
+def _noisy(clean, below, u_edge, u_drop, gauss, fx, fy, cx, cy, sigma_base, sigma_quadratic,
+           bias, cos_grazing, random_dropout, water_dropout, flying_prob, edge_threshold):
+    """One pass over the pixels (numba: as numpy temporaries this took 4 ms a frame).
 
-        drop = rng.random(out.shape, dtype=np.float32) < cfg.random_dropout
-        drop |= cos < np.cos(np.radians(cfg.grazing_dropout_deg))
-        if below_water is not None:
-            drop |= below_water & (rng.random(out.shape, dtype=np.float32) < cfg.water_dropout)
-        out[drop | ~valid] = 0.0
-        return out
+    Incidence as in `incidence_cos` (right and lower neighbours). Flying pixels: where the
+    depth jumps to the left or upper neighbour, the return may mix this pixel's depth with its
+    left neighbour's. One uniform per pixel decides a flying pixel and its mix (u / p is
+    uniform given u < p), another the low-return then the under-water dropout."""
+    h, w = clean.shape
+    out = np.zeros_like(clean)
+    for v in range(h):
+        ry = (v - cy) / fy
+        for u in range(w):
+            z = clean[v, u]
+            if z <= 0.0:
+                continue
+            rx = (u - cx) / fx
+            a = fx * (clean[v, u + 1] - z) if u + 1 < w else 0.0
+            b = fy * (clean[v + 1, u] - z) if v + 1 < h else 0.0
+            nz = z + a * rx + b * ry
+            cos = abs(z / math.sqrt((a * a + b * b + nz * nz) * (rx * rx + ry * ry + 1.0)))
+            r = u_drop[v, u]
+            if cos < cos_grazing or r < random_dropout:
+                continue
+            if below[v, u] and (r - random_dropout) / (1.0 - random_dropout) < water_dropout:
+                continue
+            left = clean[v, u - 1] if u > 0 else z
+            up = clean[v - 1, u] if v > 0 else z
+            e = u_edge[v, u]
+            if max(abs(z - left), abs(z - up)) > edge_threshold and e < flying_prob:
+                near, far = min(z, left), max(z, left)
+                z = near + (e / flying_prob) * (far - near)
+            out[v, u] = z + gauss[v, u] * (sigma_base + sigma_quadratic * z * z) + bias
+    return out
