@@ -6,6 +6,7 @@ import mujoco
 import numpy as np
 
 from dyngrasp.config import ArmDriverConfig, GripperConfig
+from dyngrasp.exceptions import ConfigError
 from robots.model import ARM_JOINTS, FINGER_JOINTS
 
 
@@ -14,10 +15,9 @@ class MujocoArmDriver:
 
     Each arm actuator's affine bias is set to (0, -kp, -kd) and a command writes
     ctrl = kp q_cmd + kd qd_cmd, so MuJoCo applies tau = kp (q_cmd - q) + kd (qd_cmd - qd),
-    limited to the actuator's force range, without a Python call per step (and with the
-    damping term integrated implicitly). Gravity is compensated inside MuJoCo (body gravcomp
-    routed through the actuators), and the commanded velocity is fed forward: a position-only
-    loop sags and lags.
+    limited to the actuator's force range, without a Python call per step. Gravity is
+    compensated inside MuJoCo (body gravcomp routed through the actuators), and the commanded
+    velocity is fed forward: a position-only loop sags and lags.
     """
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, cfg: ArmDriverConfig):
@@ -27,8 +27,8 @@ class MujocoArmDriver:
         self.act_ids = np.array([model.actuator(n).id for n in ARM_JOINTS])
         if not (model.actuator_forcelimited[self.act_ids].all()
                 and (model.actuator_biastype[self.act_ids] == mujoco.mjtBias.mjBIAS_AFFINE).all()):
-            raise ValueError("arm actuators must be force-limited <general biastype='affine'> "
-                             "(see robots/rizon4/rizon4.xml)")
+            raise ConfigError("robot MJCF: the arm actuators must be force-limited "
+                              "<general biastype='affine'> (see robots/rizon4/rizon4.xml)")
         self.tau_max = model.actuator_forcerange[self.act_ids, 1].copy()
         self.kp = np.asarray(cfg.kp, dtype=float)
         self.kd = np.asarray(cfg.kd, dtype=float)

@@ -161,7 +161,7 @@ class Servo:
         speed_scale = max(scale, 1e-3)
         v_max = self.v_max * speed_scale
         qd_ref, qdd_ref, at_bound, in_deadband = velocity_reference(
-            self.q, self.qd, q_ik, self.ik.q_lo, self.ik.q_hi, lin.J_pinv, lin.N, ref.twist, ref.a,
+            self.q, self.qd, q_ik, self.ik.q_lo, self.ik.q_hi, lin.J_pinv, lin.N, twist, ref.a,
             self.ik.posture, self.cfg.posture_gain_per_s, v_max,
             self._a_ff_max, self.cfg.position_gain_per_s, self.cfg.deadband_rad, self.a_max,
             self._q_stop_lo, self._q_stop_hi)
@@ -193,6 +193,7 @@ class Servo:
         except RuckigError:
             result = Result.Error
         if result not in (Result.Working, Result.Finished):
+            self._state_is_ruckigs = False   # a failed update leaves no output to hand back
             if status is ServoStatus.RUCKIG_RECOVERY:
                 # Even the stop failed: freeze the commanded position rather than extrapolate.
                 return self._emit(status, self.q, self._zeros, self._zeros)
