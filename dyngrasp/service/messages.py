@@ -8,6 +8,7 @@ Decoding checks every size, dtype and shape it can, and that float arrays are fi
 
 from __future__ import annotations
 
+import math
 import struct
 from dataclasses import dataclass
 from enum import IntEnum
@@ -104,10 +105,13 @@ class JointCommand(_Body):
 
 
 BODIES: dict[MessageType, type[_Body]] = {b.TYPE: b for b in (RgbdFrame, Grasps, RobotState, JointCommand)}
+_TYPE_CODES = frozenset(int(t) for t in BODIES)
+# The fields' wire dtypes, built once (np.dtype() per array per message is measurable at 500 Hz).
+_WIRE_DTYPES = {d: np.dtype(d) for b in BODIES.values() for _, d, _ in b.FIELDS}
 
 
 def _check(cls: type[_Body], name: str, arr: np.ndarray, dtype: str, shape: tuple[int, ...]) -> None:
-    if arr.dtype != np.dtype(dtype):
+    if arr.dtype != _WIRE_DTYPES[dtype]:
         raise MessageError(f"{cls.__name__}.{name}: dtype {arr.dtype}, expected {np.dtype(dtype)}")
     if arr.ndim != len(shape) or any(s not in (-1, n) for s, n in zip(shape, arr.shape)):
         raise MessageError(f"{cls.__name__}.{name}: shape {arr.shape}, expected {shape} (-1: any)")
@@ -123,7 +127,7 @@ def encode(body: _Body, seq: int, stamp_ns: int, frame_id: str = "") -> bytes:
     parts = [_HEADER.pack(MAGIC, VERSION, int(body.TYPE), seq, stamp_ns), struct.pack("<H", len(fid)),
              fid, struct.pack("<B", len(body.FIELDS))]
     for name, dtype, shape in body.FIELDS:
-        arr = np.ascontiguousarray(np.asarray(getattr(body, name)), dtype=np.dtype(dtype))
+        arr = np.ascontiguousarray(getattr(body, name), dtype=_WIRE_DTYPES[dtype])
         _check(type(body), name, arr, dtype, shape)
         parts.append(struct.pack(f"<BB{arr.ndim}I", _CODES[arr.dtype], arr.ndim, *arr.shape))
         parts.append(arr.tobytes())
@@ -140,7 +144,7 @@ def decode(data: bytes) -> tuple[Header, _Body]:
         raise MessageError(f"not a dyngrasp message (magic {bytes(magic)!r})")
     if version != VERSION:
         raise MessageError(f"wire version {version}, this build reads {VERSION}")
-    if mtype not in {int(t) for t in BODIES}:
+    if mtype not in _TYPE_CODES:
         raise MessageError(f"unknown message type {mtype}")
     cls = BODIES[MessageType(mtype)]
     off = _HEADER.size
@@ -168,7 +172,7 @@ def decode(data: bytes) -> tuple[Header, _Body]:
         dims = struct.unpack_from(f"<{ndim}I", view, off)
         off += 4 * ndim
         dt = _DTYPES[code]
-        nbytes = int(np.prod(dims, dtype=np.int64)) * dt.itemsize
+        nbytes = math.prod(dims) * dt.itemsize
         if off + nbytes > len(view):
             raise MessageError(f"truncated in {cls.__name__}.{name}: needs {nbytes} bytes, "
                                f"{len(view) - off} left")
