@@ -10,27 +10,6 @@ from numba import njit
 from dyngrasp.config import CameraNoiseConfig
 
 
-def incidence_cos(depth: np.ndarray, K: np.ndarray) -> np.ndarray:
-    """|cos| of the angle between each pixel's viewing ray and the surface normal.
-
-    From planar depth Z(u, v): with ray r = ((u-cx)/fx, (v-cy)/fy, 1) the (scaled) normal is
-    n = (-fx Zu, -fy Zv, Z + fx Zu rx + fy Zv ry) and n . r = Z, so cos = Z / (|n| |r|).
-    """
-    h, w = depth.shape
-    fx, fy, cx, cy = K[0, 0], K[1, 1], K[0, 2], K[1, 2]
-    rx = ((np.arange(w, dtype=np.float32) - cx) / fx)[None, :]
-    ry = ((np.arange(h, dtype=np.float32) - cy) / fy)[:, None]
-    zu = np.zeros_like(depth)
-    zv = np.zeros_like(depth)
-    zu[:, :-1] = depth[:, 1:] - depth[:, :-1]
-    zv[:-1] = depth[1:] - depth[:-1]
-    a, b = fx * zu, fy * zv
-    nz = depth + a * rx + b * ry
-    with np.errstate(invalid="ignore", divide="ignore"):
-        cos = depth / np.sqrt((a * a + b * b + nz * nz) * (rx * rx + ry * ry + 1.0))
-    return np.nan_to_num(np.abs(cos), nan=0.0)
-
-
 class L515Noise:
     """Distance-dependent Gaussian noise, per-frame bias, grazing/low-return/water dropouts and
     flying pixels at depth edges. Dropped pixels read 0, as on the real sensor."""
@@ -64,7 +43,9 @@ def _noisy(clean, below, u_edge, u_drop, gauss, fx, fy, cx, cy, sigma_base, sigm
            bias, cos_grazing, random_dropout, water_dropout, flying_prob, edge_threshold):
     """One pass over the pixels (numba: as numpy temporaries this took 4 ms a frame).
 
-    Incidence as in `incidence_cos` (right and lower neighbours). Flying pixels: where the
+    Incidence from planar depth Z(u, v) and its right and lower neighbours: with the ray
+    r = ((u-cx)/fx, (v-cy)/fy, 1) the (scaled) normal is n = (-fx Zu, -fy Zv, Z + fx Zu rx +
+    fy Zv ry) and n . r = Z, so |cos| = Z / (|n| |r|). Flying pixels: where the
     depth jumps to the left or upper neighbour, the return may mix this pixel's depth with its
     left neighbour's. One uniform per pixel decides a flying pixel and its mix (u / p is
     uniform given u < p), another the low-return then the under-water dropout."""

@@ -180,3 +180,21 @@ def test_arm_driver_applies_the_joint_pd_inside_mujoco(cfg):
     mujoco.mj_forward(tank.model, tank.data)
     np.testing.assert_allclose(np.abs(tank.data.actuator_force[arm.act_ids]), arm.tau_max)
     tank.close()
+
+
+def test_noise_drops_grazing_returns_and_keeps_frontal_ones():
+    from sim_fish.noise import L515Noise
+
+    K = np.array([[200.0, 0.0, 80.0], [0.0, 200.0, 60.0], [0.0, 0.0, 1.0]])
+    noise = L515Noise(CameraNoiseConfig(), np.random.default_rng(0))
+    frontal = np.full((120, 160), 0.5, dtype=np.float32)
+    # A plane seen at 85 deg near the image centre: Z = d / (sin(th) rx + cos(th)).
+    th, rx = np.radians(85.0), (np.arange(160) - 80.0) / 200.0
+    steep = np.repeat((0.1 / (np.sin(th) * rx + np.cos(th)))[None, :], 120, 0).astype(np.float32)
+    centre = slice(75, 85)                                      # |rx| < 0.03: 83-87 deg
+    assert (noise.apply(frontal, K) == 0).mean() < 0.02        # the random low-return dropouts
+    assert (noise.apply(steep, K)[:, centre] == 0).mean() > 0.98   # beyond 78 deg of incidence
+    below = np.zeros(frontal.shape, dtype=bool)
+    below[:60] = True                                           # under the water: 60% return
+    under = noise.apply(frontal, K, below)
+    assert 0.5 < (under[:60] == 0).mean() < 0.7 and (under[60:] == 0).mean() < 0.02
