@@ -16,7 +16,7 @@ class RGBDRenderer:
 
     def __init__(self, model: mujoco.MjModel, cam_id: int, height: int, width: int,
                  option: mujoco.MjvOption):
-        self._gl = None
+        self._gl = None   # close() and __del__ stay safe if the context cannot be made
         self.model, self.option = model, option
         self.height, self.width = height, width
         self._gl = mujoco.GLContext(width, height)

@@ -68,24 +68,18 @@ class DifferentialIK:
                                       cfg.manipulability_threshold)
         return Linearization(base_T_tcp, J, J_pinv, N, cond)
 
-    def nullspace_step(self, q: np.ndarray, lin: Linearization, gain: float) -> np.ndarray:
-        """Joint step toward the posture that leaves the TCP still (to first order)."""
-        return lin.N @ (gain * (self.posture - q))
-
     def step(self, q: np.ndarray, base_T_target: np.ndarray, posture_gain: float | None = None
              ) -> tuple[np.ndarray, np.ndarray, Linearization]:
         """One damped step toward the target: (new q, error before the step, linearization at q).
 
         posture_gain is the fraction of the posture error removed per step (config default).
         """
-        base_T_tcp, J = self.robot.fk_and_jacobian(q)
-        cfg = self.cfg
-        rotation_error = pin.log3(base_T_target[:3, :3] @ base_T_tcp[:3, :3].T)
-        q_next, err, J_pinv, N, cond = dls_step(
-            q, J, base_T_tcp, base_T_target, rotation_error, self.posture,
-            cfg.posture_gain if posture_gain is None else posture_gain, cfg.damping_min,
-            cfg.damping_max, cfg.manipulability_threshold, cfg.max_step_rad, self.q_lo, self.q_hi)
-        return q_next, err, Linearization(base_T_tcp, J, J_pinv, N, cond)
+        lin = self.linearize(q)
+        err = pose_error(lin.base_T_tcp, base_T_target)
+        gain = self.cfg.posture_gain if posture_gain is None else posture_gain
+        q_next = dls_step(q, lin.J_pinv, lin.N, err, self.posture, gain, self.cfg.max_step_rad,
+                          self.q_lo, self.q_hi)
+        return q_next, err, lin
 
     def solve(self, base_T_target: np.ndarray, q0: np.ndarray,
               max_iterations: int | None = None) -> IKResult:

@@ -41,23 +41,14 @@ def damped_pinv(J, damping_min, damping_max, manipulability_threshold):
 
 
 @njit(cache=True)
-def dls_step(q, J, base_T_tcp, base_T_target, rotation_error, posture, posture_gain,
-             damping_min, damping_max, manipulability_threshold, max_step, q_lo, q_hi):
-    """One damped least-squares step toward the target plus a nullspace posture pull.
-
-    rotation_error: log3(R_target R_tcp^T) (rad, base frame). Returns (q_next, 6-vector pose
-    error before the step, J_pinv, N, cond); the step's largest joint change is capped at
-    max_step (rad) and q_next clamped to [q_lo, q_hi].
-    """
-    err = np.empty(6)
-    err[:3] = base_T_target[:3, 3] - base_T_tcp[:3, 3]
-    err[3:] = rotation_error
-    J_pinv, N, cond = damped_pinv(J, damping_min, damping_max, manipulability_threshold)
+def dls_step(q, J_pinv, N, err, posture, posture_gain, max_step, q_lo, q_hi):
+    """q after one damped step toward the 6-vector pose error (base frame) plus a nullspace
+    posture pull, its largest joint change capped at max_step (rad), clamped to [q_lo, q_hi]."""
     dq = J_pinv @ err + N @ (posture_gain * (posture - q))
     peak = np.abs(dq).max()
     if peak > max_step:
         dq *= max_step / peak
-    return np.minimum(np.maximum(q + dq, q_lo), q_hi), err, J_pinv, N, cond
+    return np.minimum(np.maximum(q + dq, q_lo), q_hi)
 
 
 @njit(cache=True)
@@ -84,7 +75,8 @@ def chase(T, v, goal_T, goal_v, dt, v_max, a_max, gain):
 
 
 @njit(cache=True)
-def _scale_uniformly(v, v_max):
+def scale_uniformly(v, v_max):
+    """v scaled by one factor so every |v_i| <= v_max_i (keeps the direction of motion)."""
     ratio = (np.abs(v) / v_max).max()
     return v / ratio if ratio > 1.0 else v
 
@@ -109,7 +101,7 @@ def velocity_reference(q, qd, q_ik, q_lo, q_hi, J_pinv, N, twist, ref_a, posture
             at_bound = True
             if (lo and qd_ff[i] < 0.0) or (hi and qd_ff[i] > 0.0):
                 qd_ff[i] = 0.0
-    qd_ff = _scale_uniformly(qd_ff, 0.95 * v_max)
+    qd_ff = scale_uniformly(qd_ff, 0.95 * v_max)
     a6 = np.zeros(6)
     a6[:3] = ref_a  # the reference's linear acceleration only
     qdd_ff = np.minimum(np.maximum(J_pinv @ a6, -a_ff_max), a_ff_max)
@@ -117,7 +109,7 @@ def velocity_reference(q, qd, q_ik, q_lo, q_hi, J_pinv, N, twist, ref_a, posture
     if (np.abs(error).max() < deadband and np.abs(qd_ff).max() < deadband
             and np.abs(qd).max() < deadband):
         return qd_ff, qdd_ff, at_bound, True
-    qd_ref = _scale_uniformly(qd_ff + position_gain * error, 0.95 * v_max)
+    qd_ref = scale_uniformly(qd_ff + position_gain * error, 0.95 * v_max)
     brake_lo = np.sqrt(np.maximum(q - q_stop_lo, 0.0) * a_max)
     brake_hi = np.sqrt(np.maximum(q_stop_hi - q, 0.0) * a_max)
     return np.minimum(np.maximum(qd_ref, -brake_lo), brake_hi), qdd_ff, at_bound, False

@@ -61,9 +61,3 @@ class WorkspaceBox:
     def inside(self, points_base: np.ndarray) -> np.ndarray:
         """True per point ((..., 3), base frame) inside the box."""
         return ((points_base >= self.lo) & (points_base <= self.hi)).all(axis=-1)
-
-
-def scale_uniformly(v: np.ndarray, v_max: np.ndarray) -> np.ndarray:
-    """v scaled by one factor so every |v_i| <= v_max_i (keeps the direction of motion)."""
-    ratio = (abs(v) / v_max).max()
-    return v / ratio if ratio > 1.0 else v

@@ -12,9 +12,9 @@ from ruckig import (ControlInterface, InputParameter, OutputParameter, Result, R
 
 from dyngrasp.config import IKConfig, ServoConfig
 from dyngrasp.control.ik import DifferentialIK
-from dyngrasp.control.kernels import velocity_reference, within_limits
+from dyngrasp.control.kernels import scale_uniformly, velocity_reference, within_limits
 from dyngrasp.control.reference import CartesianReference
-from dyngrasp.control.safety import ServoStatus, WorkspaceBox, scale_uniformly, singularity_scale
+from dyngrasp.control.safety import ServoStatus, WorkspaceBox, singularity_scale
 from dyngrasp.exceptions import InvalidTargetError
 from dyngrasp.geometry import is_finite_T
 from robots.model import RobotModel
