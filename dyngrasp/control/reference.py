@@ -3,12 +3,9 @@ with bounded speed and acceleration, so that the joint loop can follow it closel
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
-import pinocchio as pin
 
-from dyngrasp.control.kernels import chase
+from dyngrasp.control.kernels import chase, rotate_toward
 
 
 class CartesianReference:
@@ -36,14 +33,7 @@ class CartesianReference:
         dt = self.dt_s
         self.a = chase(self.T, self.v, base_T_goal, goal_velocity, dt, self.v_max, self.a_max,
                        self.gain)
-
-        dr = pin.log3(base_T_goal[:3, :3] @ self.T[:3, :3].T)
-        ang = math.sqrt(float(dr @ dr))
-        step = self.w_max * dt
-        if ang > step:
-            dr *= step / ang
-        self.w = dr / dt
-        self.T[:3, :3] = pin.exp3(dr) @ self.T[:3, :3]
+        self.w = rotate_toward(self.T, base_T_goal, self.w_max * dt, dt)
 
     @property
     def twist(self) -> np.ndarray:
