@@ -237,8 +237,12 @@ class ControllerConfig(_Section):
         "over it. 0: the paper's."))
     approach_cone_max_m: float = Field(0.25, ge=0, le=1, description="Most the cone raises it.")
     object_centre: bool = Field(True, description=(
-        "Measure the tracked grasp at the centre of the grasps connected to it (its object), "
-        "not where it lies: a single grasp slides along a moving body from frame to frame."))
+        "Measure the tracked grasp at the centre of its object, not where it lies: a single "
+        "grasp slides along a moving body from frame to frame. False: the paper's."))
+    object_source: Literal["cloud", "grasps"] = Field("cloud", description=(
+        "With object_centre, the object measured as: cloud, the segment of the cloud the grasp "
+        "lies on (its centre and long axis, from perception); grasps, the grasps connected to "
+        "it. A perception that reports no segments (oracle) falls back to grasps."))
     object_link_m: float = Field(0.03, gt=0, le=0.2, description="Grasps this close are one object.")
     object_radius_m: float = Field(0.06, gt=0, le=0.5, description="An object reaches no farther.")
     wrist_yaw_limit_deg: float = Field(100.0, ge=30, le=175, description=(
@@ -247,6 +251,16 @@ class ControllerConfig(_Section):
     trigger_distance_m: float = Field(0.055, gt=0, description="delta_t (paper: 5.5 cm).")
     trigger_xy_distance_m: float = Field(0.02, gt=0, description="delta_t_xOy (paper: 2 cm).")
     trigger_angle_deg: float = Field(20.0, gt=0, le=180, description="delta_R (paper: 20 deg).")
+    trigger_min_updates: int = Field(5, ge=0, le=100, description=(
+        "Line 18 waits until the track has had this many measurements (its velocity settled). "
+        "0: the paper's."))
+    trigger_max_innovation_m: float | None = Field(0.015, gt=0, le=1, description=(
+        "Line 18 waits while the mean horizontal distance between the last 3 measurements and "
+        "their predictions exceeds this (a turning or accelerating target, or a jumping "
+        "measurement: the prediction 0.4 s ahead is poor then). None: the paper's."))
+    trigger_innovation_axis: Literal["horizontal", "across"] = Field("horizontal", description=(
+        "The distance trigger_max_innovation_m limits: horizontal, or across the object's long "
+        "axis only (along the closing axis: a fish that speeds up still passes between the pads)."))
     trigger_check_period_s: float = Field(0.01, gt=0, le=1, description=(
         "Line 18 is also checked this often between perception frames (the TCP gets there "
         "later), and the pre-grasp (with lead_s, the grasp too) moved to the new prediction."))
@@ -464,6 +478,9 @@ class PerceptionConfig(_Section):
     # the default tank, above its floor.
     lims_base: tuple[float, float, float, float, float, float] = (0.20, 0.66, -0.38, 0.38, -0.37, -0.10)
     approach_thresh_deg: float = Field(30.0, gt=0, le=180, description="Cone about straight down.")
+    segment_link_m: float = Field(0.012, gt=0, le=0.1, description=(
+        "Objects: cloud points this close belong to one segment, whose centre and long axis "
+        "each grasp on it reports."))
     # The wrist camera sees the gripper's own fingers 0.07-0.11 m away; the target's top at the
     # pre-grasp pose is nearer than 0.11 m, so the gripper is cut out by its shape, not by depth.
     self_filter_tcp: tuple[BoxConfig, ...] = Field(GRIPPER_SELF_BOXES, description=(

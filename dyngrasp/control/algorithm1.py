@@ -7,6 +7,7 @@ pre-grasp target); `step` runs at the servo rate and returns the motion goal and
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass, field
 from enum import Enum
 from typing import Callable
@@ -121,6 +122,8 @@ class DynamicGraspController:
         self._yaw_ref = 0.0
         self._coasting = False
         self._grasp_offset = np.zeros(3)   # tracked grasp minus its object's measured centre
+        self._updates = 0                  # measurements of this track
+        self._innovations: deque[float] = deque(maxlen=3)   # their horizontal prediction errors
         self._last_check_s = -np.inf
         self.base_T_tcp_pred: np.ndarray | None = None   # where line 18 last aimed
 
@@ -156,27 +159,28 @@ class DynamicGraspController:
     # --- perception (lines 6-25) ------------------------------------------------------------
 
     def _usable(self, result: PerceptionResult):
-        """Grasps in the base frame that lie in the target region and approach from above."""
-        g = result.grasps_in_base()
+        """Grasps in the base frame that lie in the target region and approach from above, their
+        feature rows and their objects (base frame; None when perception reports none)."""
+        g, objects = result.grasps_in_base(), result.objects_in_base()
         if len(g) == 0:
-            return g, result.features
+            return g, result.features, objects
         approach_z = g.rotation_matrices[:, 2, 0]
         ok = approach_z <= -np.cos(np.radians(self.cfg.max_approach_tilt_deg))
         ok &= self.region.inside(g.translations)
-        return g[ok], result.features[ok]
+        return g[ok], result.features[ok], None if objects is None else objects[ok]
 
     def on_perception(self, result: PerceptionResult, now_s: float,
                       base_T_tcp_now: np.ndarray) -> None:
         if self.state not in (State.READY, State.TRACKING, State.GRASPING):
             return
-        grasps, features = self._usable(result)
+        grasps, features, objects = self._usable(result)
         stamp_s = result.stamp_ns * 1e-9
         self._tcp_now = base_T_tcp_now.copy()
         if self.state is State.GRASPING:
             # Keep refining the grasp target while the fingers close, if the track holds.
             idx = self._associate(grasps, features, stamp_s)
             if idx is not None:
-                self._add(grasps, idx, stamp_s)
+                self._add(grasps, idx, stamp_s, objects)
                 self._set_grasp_goal(now_s)
             return
         new_track = self.target is None
@@ -198,7 +202,7 @@ class DynamicGraspController:
                 else:
                     self._coast(now_s)
                 return
-        self._add(grasps, idx, stamp_s)
+        self._add(grasps, idx, stamp_s, objects)
         if new_track:
             self._emit("track_started", now_s, stamp_s=stamp_s, target_xyz=self.target[:3, 3].tolist())
         if not self._try_trigger(now_s, base_T_tcp_now):
@@ -209,7 +213,8 @@ class DynamicGraspController:
         Also checked between frames (`step`): the TCP reaches the pre-grasp after a frame."""
         self._last_check_s = now_s
         self.base_T_tcp_pred = self._predicted_tcp(now_s + self.horizon_s)
-        if not trigger_reached(self.base_T_tcp_pred, base_T_tcp_now, self.cfg):
+        if not self._track_settled() or \
+                not trigger_reached(self.base_T_tcp_pred, base_T_tcp_now, self.cfg):
             return False
         self._enter(State.GRASPING, now_s)
         self._emit("attempt_started", now_s, track_started_s=self.track_started_s,
@@ -217,6 +222,17 @@ class DynamicGraspController:
                    tcp_goal_xyz=self.base_T_tcp_pred[:3, 3].tolist())
         self._set_grasp_goal(now_s)
         return True
+
+    def _track_settled(self) -> bool:
+        """Enough measurements, and the last ones where the predictor expected them: only then
+        is a prediction a horizon ahead worth descending on (`trigger_min_updates`,
+        `trigger_max_innovation_m`)."""
+        cfg = self.cfg
+        if self._updates < cfg.trigger_min_updates:
+            return False
+        limit = cfg.trigger_max_innovation_m
+        return limit is None or not self._innovations or \
+            sum(self._innovations) / len(self._innovations) <= limit
 
     def _coast(self, now_s: float) -> None:
         """Target briefly unseen: keep following its prediction, never trigger on it."""
@@ -241,8 +257,9 @@ class DynamicGraspController:
         expected[:3, 3] = self.predictor.predict(stamp_s).position + self._grasp_offset
         return self.tracker.select(grasps, features, expected)
 
-    def _add(self, grasps, idx: int, stamp_s: float) -> None:
-        """Line 16: buffer the selected grasp (the predictor owns the buffer)."""
+    def _add(self, grasps, idx: int, stamp_s: float, objects: np.ndarray | None = None) -> None:
+        """Line 16: buffer the selected grasp (the predictor owns the buffer), measured at its
+        object's centre (`object_centre`)."""
         first = self.target is None
         self.target = grasps.poses()[idx]
         self.target_depth = float(grasps.depths[idx])
@@ -253,16 +270,40 @@ class DynamicGraspController:
             yaw = unwrap_half_turn(yaw, self._yaw_ref)
         position = self.target[:3, 3]
         if self.cfg.object_centre:   # the target stays the grasp picked; its object is measured
+            position, axis = self._object_of(grasps, idx, objects)
+            self._grasp_offset = self.target[:3, 3] - position   # the grasp rides on its object
+            yaw = unwrap_half_turn(axis, yaw)
+        if not first:
+            expected = self.predictor.predict(stamp_s)
+            miss = expected.position[:2] - position[:2]
+            if self.cfg.trigger_innovation_axis == "across":   # the closing axis only
+                miss = miss @ np.array([-np.sin(expected.yaw), np.cos(expected.yaw)])
+            self._innovations.append(float(np.linalg.norm(miss)))
+        self._updates += 1
+        self.predictor.update(stamp_s, position, yaw)
+
+    def _object_of(self, grasps, idx: int, objects: np.ndarray | None) -> tuple[np.ndarray, float]:
+        """(centre at the grasp's height, long-axis yaw) of grasp idx's object, base frame."""
+        if self.cfg.object_source == "cloud" and objects is not None \
+                and np.isfinite(objects[idx, :3]).all():
+            centre = np.array([*objects[idx, :2], grasps.translations[idx, 2]])
+            ax = objects[idx, 3:5]
+            if np.hypot(*ax) > 0.5:   # elongated and not standing on end
+                return centre, float(np.arctan2(ax[1], ax[0]))
             own = object_grasps(grasps.translations, idx, self.cfg.object_link_m,
                                 self.cfg.object_radius_m)
-            position = grasps.translations[own].mean(axis=0)
-            self._grasp_offset = self.target[:3, 3] - position   # the grasp rides on its object
-            axis = long_axis_yaw(grasps.translations[own])
-            if axis is None:
-                R = grasps.rotation_matrices[own]   # TCP x is minus the grasp's height axis
-                axis = mean_yaw(np.arctan2(-R[:, 1, 2], -R[:, 0, 2]), grasps.scores[own])
-            yaw = unwrap_half_turn(axis, yaw)
-        self.predictor.update(stamp_s, position, yaw)
+            return centre, self._grasps_yaw(grasps, own)
+        own = object_grasps(grasps.translations, idx, self.cfg.object_link_m,
+                            self.cfg.object_radius_m)
+        axis = long_axis_yaw(grasps.translations[own])
+        return grasps.translations[own].mean(axis=0), \
+            self._grasps_yaw(grasps, own) if axis is None else axis
+
+    @staticmethod
+    def _grasps_yaw(grasps, own: np.ndarray) -> float:
+        """The grasps' mean tool yaw modulo a half turn (TCP x is minus the grasp's height axis)."""
+        R = grasps.rotation_matrices[own]
+        return mean_yaw(np.arctan2(-R[:, 1, 2], -R[:, 0, 2]), grasps.scores[own])
 
     def _predicted_tcp(self, at_s: float) -> np.ndarray:
         self.prediction = pred = self.predictor.predict(at_s)

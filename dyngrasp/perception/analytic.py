@@ -10,8 +10,6 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from dyngrasp.config import AnalyticDetectorConfig, GripperGeometryConfig
@@ -19,6 +17,7 @@ from dyngrasp.geometry import grasp_rotations
 from dyngrasp.grasp import GraspGroup
 from dyngrasp.labels.object_labels import run_kernel
 from dyngrasp.perception.cloud import checked_cloud
+from dyngrasp.perception.objects import cluster
 from dyngrasp.perception.postprocess import PostProcessor
 
 
@@ -35,14 +34,6 @@ def estimate_normals(points: np.ndarray, k: int = 12, tree: cKDTree | None = Non
     flip = (normals * points).sum(axis=1) > 0
     normals[flip] *= -1.0
     return normals
-
-
-def cluster(points: np.ndarray, tree: cKDTree, radius_m: float) -> np.ndarray:
-    """(N,) object labels: connected components of the radius-neighbour graph."""
-    pairs = tree.query_pairs(radius_m, output_type="ndarray")
-    n = len(points)
-    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
-    return connected_components(graph, directed=False)[1]
 
 
 def stable_score(centroid: np.ndarray, t: np.ndarray, R: np.ndarray, labels: np.ndarray) -> np.ndarray:

@@ -187,7 +187,8 @@ class ControlNode:
             gh, body = g
             if self.active:
                 ctrl.on_perception(PerceptionResult(GraspGroup(body.grasps), body.features, gh.stamp_ns,
-                                                    body.base_T_cam, float(body.timing[0]) * 1e-3),
+                                                    body.base_T_cam, float(body.timing[0]) * 1e-3,
+                                                    body.objects_or_none),
                                    t, base_T_tcp)
         if ctrl.state is State.TRACKING and \
                 time.monotonic() - self._last_perception_wall > self.cfg.service.perception_stale_s:

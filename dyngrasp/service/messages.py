@@ -19,7 +19,7 @@ import numpy as np
 from dyngrasp.exceptions import MessageError
 
 MAGIC = b"DGRP"
-VERSION = 1
+VERSION = 2   # 2: Grasps carries objects
 _HEADER = struct.Struct("<4sHHQq")
 _DTYPES = {1: np.dtype("<f4"), 2: np.dtype("<f8"), 3: np.dtype("u1"), 4: np.dtype("<u2"),
            5: np.dtype("<i8")}
@@ -70,15 +70,23 @@ class RgbdFrame(_Body):
 @dataclass(frozen=True)
 class Grasps(_Body):
     """Grasps (N, 17) f64 in graspnetAPI's layout, camera frame of the source frame; features
-    (N, C) f32; base_T_cam (4, 4) f64 of the source frame; timing [compute_ms] f64."""
+    (N, C) f32; base_T_cam (4, 4) f64 of the source frame; timing [compute_ms] f64; objects
+    (N, 6) f64, per grasp its object's centre and unit long axis (camera frame; zeros: not
+    elongated), or (0, 6) when the perception measures no objects."""
 
     grasps: np.ndarray
     features: np.ndarray
     base_T_cam: np.ndarray
     timing: np.ndarray
+    objects: np.ndarray
     TYPE: ClassVar[MessageType] = MessageType.GRASPS
     FIELDS = (("grasps", "<f8", (-1, 17)), ("features", "<f4", (-1, -1)),
-              ("base_T_cam", "<f8", (4, 4)), ("timing", "<f8", (1,)))
+              ("base_T_cam", "<f8", (4, 4)), ("timing", "<f8", (1,)), ("objects", "<f8", (-1, 6)))
+
+    @property
+    def objects_or_none(self) -> np.ndarray | None:
+        """objects, or None where the sender measured none."""
+        return self.objects if len(self.objects) == len(self.grasps) and len(self.grasps) else None
 
 
 @dataclass(frozen=True)

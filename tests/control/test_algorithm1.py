@@ -37,7 +37,8 @@ def empty(stamp_s: float) -> PerceptionResult:
     return PerceptionResult(GraspGroup(), np.zeros((0, 3)), int(stamp_s * 1e9), np.eye(4))
 
 
-PAPER = ControllerConfig(approach_cone=0.0, object_centre=False)
+PAPER = ControllerConfig(approach_cone=0.0, object_centre=False, trigger_min_updates=0,
+                         trigger_max_innovation_m=None)
 # The test grasps (yaw 0) put the TCP at tool yaw pi: the ready pose faces the same way.
 READY_TCP = make_T(top_down_R(np.pi), [0.4, 0.0, 0.2])
 FAR_TCP = make_T(top_down_R(np.pi), [0.4, 0.3, 0.2])
@@ -238,7 +239,7 @@ def make_ctrl(cfg: ControllerConfig) -> DynamicGraspController:
 
 
 def test_the_cone_keeps_the_tcp_high_until_it_is_over_the_target():
-    cfg = ControllerConfig(object_centre=False)
+    cfg = PAPER.model_copy(update={"approach_cone": ControllerConfig().approach_cone})
     c = make_ctrl(cfg)
     g = [0.5, 0.0, -0.2]
     pre = pregrasp_pose(base_T_tcp_from_grasp(top_down_grasp(g), DEPTH), cfg.pregrasp_distance_m)
@@ -332,3 +333,41 @@ def test_the_grasp_goal_moves_with_the_fish_at_the_lead(lead_s):
         tcp = c.goal.base_T_tcp[:3, 3]
         assert tcp[:2] == pytest.approx(expect[:2], abs=1e-9)
         assert c.goal.twist[:3] == pytest.approx(v)
+
+
+def test_line_18_waits_for_a_settled_track():
+    """The TCP already where line 18 wants it: the trigger still waits for
+    trigger_min_updates measurements, and after a measurement far from its prediction (a turn,
+    a jump) until they agree again."""
+    cfg = PAPER.model_copy(update={"trigger_min_updates": 4, "trigger_max_innovation_m": 0.015})
+    g = np.array([0.5, 0.0, -0.2])
+    tcp_at = base_T_tcp_from_grasp(top_down_grasp(g), DEPTH)
+    c = make_ctrl(cfg)
+    states = []
+    for k in range(5):
+        c.on_perception(result([g], 0.1 * k), 0.1 * k, tcp_at)
+        states.append(c.state)
+    assert states == [State.TRACKING] * 3 + [State.GRASPING] * 2
+    c = make_ctrl(cfg)
+    for k in range(5):
+        c.on_perception(result([g], 0.1 * k), 0.1 * k, FAR_TCP)
+    assert c._track_settled()
+    jumped = g + [0.0, 0.05, 0.0]                                   # within nearest's reach
+    c.on_perception(result([jumped], 0.5), 0.5, base_T_tcp_from_grasp(top_down_grasp(jumped), DEPTH))
+    assert not c._track_settled() and c.state is State.TRACKING
+
+
+def test_the_cloud_segment_measures_the_object():
+    """With objects from perception (object_source: cloud) the predictor is fed the segment's
+    centre at the grasp's height and its long axis, whatever grasp was picked on it."""
+    cfg = PAPER.model_copy(update={"object_centre": True})
+    c = make_ctrl(cfg)
+    grasps = np.array([[0.45, 0.02, -0.2], [0.47, 0.02, -0.2]])   # both near the tail
+    r = result(grasps, 0.0)
+    axis = np.array([np.cos(0.3), np.sin(0.3), 0.0])
+    objects = np.tile(np.r_[0.5, 0.0, -0.19, axis], (2, 1))
+    c.on_perception(PerceptionResult(r.grasps, r.features, r.stamp_ns, r.base_T_cam,
+                                     objects=objects), 0.0, FAR_TCP)
+    pred = c.predictor.predict(0.0)
+    assert pred.position == pytest.approx([0.5, 0.0, -0.2])
+    assert np.cos(2 * (pred.yaw - 0.3)) == pytest.approx(1.0)      # modulo a half turn

@@ -15,8 +15,10 @@ def frame():
 
 def test_round_trips_keep_every_array():
     for body in (frame(),
-                 Grasps(np.ones((5, 17)), np.zeros((5, 15), np.float32), np.eye(4), np.array([12.5])),
-                 Grasps(np.zeros((0, 17)), np.zeros((0, 15), np.float32), np.eye(4), np.array([1.0])),
+                 Grasps(np.ones((5, 17)), np.zeros((5, 15), np.float32), np.eye(4), np.array([12.5]),
+                        np.ones((5, 6))),
+                 Grasps(np.zeros((0, 17)), np.zeros((0, 15), np.float32), np.eye(4), np.array([1.0]),
+                        np.zeros((0, 6))),
                  RobotState(np.arange(7.0), np.zeros(7), np.array([0.085])),
                  JointCommand(np.arange(7.0), np.zeros(7), np.zeros(7), np.array([0.0]))):
         header, out = decode(encode(body, seq=42, stamp_ns=123_456_789, frame_id="wrist_cam"))
@@ -24,7 +26,9 @@ def test_round_trips_keep_every_array():
         assert header.frame_id == "wrist_cam"
         for name, _, _ in body.FIELDS:
             np.testing.assert_array_equal(getattr(out, name), getattr(body, name))
-    assert RgbdFrame.encoding() == "application/octet-stream;dyngrasp.RgbdFrame/v1"
+        if isinstance(body, Grasps):   # (0, 6) objects: none measured
+            assert (out.objects_or_none is None) == (len(body.grasps) == 0)
+    assert RgbdFrame.encoding() == "application/octet-stream;dyngrasp.RgbdFrame/v2"
 
 
 @pytest.mark.parametrize("corrupt,msg", [
@@ -32,7 +36,7 @@ def test_round_trips_keep_every_array():
     (lambda b: b[:-5], "truncated"),
     (lambda b: b + b"x", "trailing"),
     (lambda b: b"XXXX" + b[4:], "magic"),
-    (lambda b: b[:4] + (2).to_bytes(2, "little") + b[6:], "version 2"),
+    (lambda b: b[:4] + (1).to_bytes(2, "little") + b[6:], "version 1"),
     (lambda b: b[:6] + (99).to_bytes(2, "little") + b[8:], "unknown message type"),
 ])
 def test_bad_bytes_are_refused_with_a_reason(corrupt, msg):
