@@ -258,9 +258,6 @@ class ControllerConfig(_Section):
         "Line 18 waits while the mean horizontal distance between the last 3 measurements and "
         "their predictions exceeds this (a turning or accelerating target, or a jumping "
         "measurement: the prediction 0.4 s ahead is poor then). None: the paper's."))
-    trigger_innovation_axis: Literal["horizontal", "across"] = Field("horizontal", description=(
-        "The distance trigger_max_innovation_m limits: horizontal, or across the object's long "
-        "axis only (along the closing axis: a fish that speeds up still passes between the pads)."))
     trigger_check_period_s: float = Field(0.01, gt=0, le=1, description=(
         "Line 18 is also checked this often between perception frames (the TCP gets there "
         "later), and the pre-grasp (with lead_s, the grasp too) moved to the new prediction."))

@@ -274,11 +274,8 @@ class DynamicGraspController:
             self._grasp_offset = self.target[:3, 3] - position   # the grasp rides on its object
             yaw = unwrap_half_turn(axis, yaw)
         if not first:
-            expected = self.predictor.predict(stamp_s)
-            miss = expected.position[:2] - position[:2]
-            if self.cfg.trigger_innovation_axis == "across":   # the closing axis only
-                miss = miss @ np.array([-np.sin(expected.yaw), np.cos(expected.yaw)])
-            self._innovations.append(float(np.linalg.norm(miss)))
+            miss = self.predictor.predict(stamp_s).position[:2] - position[:2]
+            self._innovations.append(float(np.hypot(*miss)))
         self._updates += 1
         self.predictor.update(stamp_s, position, yaw)
 
