@@ -6,9 +6,10 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
+import pinocchio as pin
 
 from dyngrasp.config import IKConfig
-from dyngrasp.control.kernels import damped_pinv, dls_step, so3_log
+from dyngrasp.control.kernels import damped_pinv, dls_step
 from dyngrasp.exceptions import IKError
 from robots.model import RobotModel
 
@@ -28,7 +29,7 @@ def pose_error(base_T_tcp: np.ndarray, base_T_target: np.ndarray) -> np.ndarray:
     """6-vector (linear m; angular rad) that moves the TCP onto the target, in the base frame."""
     err = np.empty(6)
     err[:3] = base_T_target[:3, 3] - base_T_tcp[:3, 3]
-    err[3:] = so3_log(base_T_target[:3, :3] @ base_T_tcp[:3, :3].T)
+    err[3:] = pin.log3(base_T_target[:3, :3] @ base_T_tcp[:3, :3].T)
     return err
 
 

@@ -3,10 +3,8 @@ joint velocity reference).
 
 numba because each piece is a few dozen operations on 6- and 7-vectors: as numpy calls they
 cost a microsecond each in dispatch, which put the tick's p99 several times over its 100 us
-budget. Kinematics (Pinocchio) and the trajectory (Ruckig) stay in their libraries; the
-rotation log/exp are here too (pin.log3/exp3 cost 3-9 us a call through their bindings; the
-kernels are tested against them). These functions take and return plain arrays in the base
-frame.
+budget. Kinematics (Pinocchio), rotations (pin.log3/exp3) and the trajectory (Ruckig) stay in
+their libraries; these functions take and return plain arrays in the base frame.
 """
 
 from __future__ import annotations
@@ -18,51 +16,6 @@ from numba import njit
 
 
 @njit(cache=True)
-def symmetric_eig(A, max_sweeps=30):
-    """(ascending eigenvalues, eigenvectors as columns) of a small symmetric matrix by cyclic
-    Jacobi rotations. For the 6x6 J J^T this is several times faster than np.linalg.eigh
-    inside numba, whose LAPACK call copies, queries workspace and allocates on every tick."""
-    n = A.shape[0]
-    A = A.copy()
-    V = np.eye(n)
-    for _ in range(max_sweeps):
-        rotated = False
-        for p in range(n - 1):
-            for q in range(p + 1, n):
-                apq = A[p, q]
-                # Negligible against both diagonal entries: rounding level, leave it.
-                if abs(apq) <= 1e-17 * (abs(A[p, p]) + abs(A[q, q])):
-                    continue
-                rotated = True
-                theta = (A[q, q] - A[p, p]) / (2.0 * apq)
-                t = 1.0 / (abs(theta) + math.sqrt(theta * theta + 1.0))
-                if theta < 0.0:
-                    t = -t
-                c = 1.0 / math.sqrt(t * t + 1.0)
-                s = t * c
-                for k in range(n):   # A <- J^T A J and V <- V J, J the (p, q) rotation
-                    akp = A[k, p]
-                    akq = A[k, q]
-                    A[k, p] = c * akp - s * akq
-                    A[k, q] = s * akp + c * akq
-                for k in range(n):
-                    apk = A[p, k]
-                    aqk = A[q, k]
-                    A[p, k] = c * apk - s * aqk
-                    A[q, k] = s * apk + c * aqk
-                for k in range(n):
-                    vkp = V[k, p]
-                    vkq = V[k, q]
-                    V[k, p] = c * vkp - s * vkq
-                    V[k, q] = s * vkp + c * vkq
-        if not rotated:
-            break
-    eig = np.diag(A).copy()
-    order = np.argsort(eig)
-    return eig[order], V[:, order]
-
-
-@njit(cache=True)
 def damped_pinv(J, damping_min, damping_max, manipulability_threshold):
     """(J_pinv 7x6, nullspace projector I - J_pinv J, condition number) of a 6x7 Jacobian.
 
@@ -70,7 +23,8 @@ def damped_pinv(J, damping_min, damping_max, manipulability_threshold):
     (Nakamura-Hanafusa); one eigendecomposition of J J^T gives it, the conditioning and the
     damped inverse.
     """
-    eig, Q = symmetric_eig(J @ J.T)
+    JJt = J @ J.T
+    eig, Q = np.linalg.eigh(JJt)
     lam_min = eig[0]
     if lam_min > 0.0:
         manip = math.sqrt(np.prod(eig))
@@ -118,50 +72,6 @@ def chase(T, v, goal_T, goal_v, dt, v_max, a_max, gain):
     v += dv
     T[:3, 3] += v * dt
     return dv / dt
-
-
-@njit(cache=True)
-def so3_exp(w):
-    """Rotation matrix of the rotation vector w (rad): Rodrigues' formula."""
-    theta = math.sqrt(w @ w)
-    K = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
-    if theta < 1e-8:   # second order: exact to rounding this close to identity
-        return np.eye(3) + K + 0.5 * (K @ K)
-    return np.eye(3) + (math.sin(theta) / theta) * K + ((1.0 - math.cos(theta)) / theta ** 2) * (K @ K)
-
-
-@njit(cache=True)
-def so3_log(R):
-    """Rotation vector (rad, angle in [0, pi]) of a rotation matrix; the inverse of so3_exp."""
-    cos_theta = min(max(0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0), -1.0), 1.0)
-    vee = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])   # 2 sin(theta) n
-    theta = math.atan2(0.5 * math.sqrt(vee @ vee), cos_theta)   # acos loses digits at 0 and pi
-    if theta < 1e-6:
-        return 0.5 * vee
-    if theta < math.pi - 1e-3:
-        return (0.5 * theta / math.sin(theta)) * vee
-    # Near a half turn sin(theta) vanishes: the axis from the symmetric part instead,
-    # (R + R^T) / 2 = cos(theta) I + (1 - cos(theta)) n n^T, its sign from the antisymmetric.
-    B = (0.5 * (R + R.T) - cos_theta * np.eye(3)) / (1.0 - cos_theta)
-    i = int(np.argmax(np.diag(B)))
-    n = B[:, i] / math.sqrt(max(B[i, i], 1e-300))
-    n /= math.sqrt(n @ n)
-    if n @ vee < 0.0:
-        n = -n
-    return theta * n
-
-
-@njit(cache=True)
-def rotate_toward(T, goal_T, max_angle, dt):
-    """Turns the rotation of the 4x4 pose T in place toward goal_T's by at most max_angle
-    (rad, about the shortest axis, base frame); returns the angular velocity used (rad/s)."""
-    R = T[:3, :3].copy()
-    dr = so3_log(np.ascontiguousarray(goal_T[:3, :3]) @ np.ascontiguousarray(R.T))
-    angle = math.sqrt(dr @ dr)
-    if angle > max_angle:
-        dr *= max_angle / angle
-    T[:3, :3] = so3_exp(dr) @ R
-    return dr / dt
 
 
 @njit(cache=True)

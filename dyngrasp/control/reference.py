@@ -3,9 +3,12 @@ with bounded speed and acceleration, so that the joint loop can follow it closel
 
 from __future__ import annotations
 
-import numpy as np
+import math
 
-from dyngrasp.control.kernels import chase, rotate_toward
+import numpy as np
+import pinocchio as pin
+
+from dyngrasp.control.kernels import chase
 
 
 class CartesianReference:
@@ -33,7 +36,14 @@ class CartesianReference:
         dt = self.dt_s
         self.a = chase(self.T, self.v, base_T_goal, goal_velocity, dt, self.v_max, self.a_max,
                        self.gain)
-        self.w = rotate_toward(self.T, base_T_goal, self.w_max * dt, dt)
+
+        dr = pin.log3(base_T_goal[:3, :3] @ self.T[:3, :3].T)
+        ang = math.sqrt(float(dr @ dr))
+        step = self.w_max * dt
+        if ang > step:
+            dr *= step / ang
+        self.w = dr / dt
+        self.T[:3, :3] = pin.exp3(dr) @ self.T[:3, :3]
 
     @property
     def twist(self) -> np.ndarray:

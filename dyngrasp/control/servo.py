@@ -6,12 +6,13 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 from ruckig import (ControlInterface, InputParameter, OutputParameter, Result, Ruckig, RuckigError,
                     Synchronization)
 
 from dyngrasp.config import IKConfig, ServoConfig
 from dyngrasp.control.ik import DifferentialIK
-from dyngrasp.control.kernels import scale_uniformly, so3_exp, velocity_reference, within_limits
+from dyngrasp.control.kernels import scale_uniformly, velocity_reference, within_limits
 from dyngrasp.control.reference import CartesianReference
 from dyngrasp.control.safety import ServoStatus, WorkspaceBox, singularity_scale
 from dyngrasp.exceptions import InvalidTargetError
@@ -129,7 +130,7 @@ class Servo:
         base_T_goal = tgt.base_T_tcp.copy()
         if age > 0.0:
             base_T_goal[:3, 3] += tgt.twist[:3] * age
-            base_T_goal[:3, :3] = so3_exp(tgt.twist[3:] * age) @ base_T_goal[:3, :3]
+            base_T_goal[:3, :3] = pin.exp3(tgt.twist[3:] * age) @ base_T_goal[:3, :3]
         base_T_goal[:3, 3], clamped = self.workspace.clamp(base_T_goal[:3, 3])
         if clamped.any():
             status = ServoStatus.WORKSPACE_CLAMP
