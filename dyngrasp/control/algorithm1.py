@@ -280,10 +280,14 @@ class DynamicGraspController:
         self.predictor.update(stamp_s, position, yaw)
 
     def _object_of(self, grasps, idx: int, objects: np.ndarray | None) -> tuple[np.ndarray, float]:
-        """(centre at the grasp's height, long-axis yaw) of grasp idx's object, base frame."""
+        """(centre at the grasp's height, long-axis yaw) of grasp idx's object, base frame. A
+        segment centre farther than object_radius_m from the grasp is of objects touching each
+        other (two fish side by side): then the grasps connected to it measure it."""
+        g = grasps.translations[idx]
         if self.cfg.object_source == "cloud" and objects is not None \
-                and np.isfinite(objects[idx, :3]).all():
-            centre = np.array([*objects[idx, :2], grasps.translations[idx, 2]])
+                and np.isfinite(objects[idx, :3]).all() \
+                and np.hypot(*(objects[idx, :2] - g[:2])) <= self.cfg.object_radius_m:
+            centre = np.array([*objects[idx, :2], g[2]])
             ax = objects[idx, 3:5]
             if np.hypot(*ax) > 0.5:   # elongated and not standing on end
                 return centre, float(np.arctan2(ax[1], ax[0]))

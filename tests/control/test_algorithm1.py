@@ -371,3 +371,16 @@ def test_the_cloud_segment_measures_the_object():
     pred = c.predictor.predict(0.0)
     assert pred.position == pytest.approx([0.5, 0.0, -0.2])
     assert np.cos(2 * (pred.yaw - 0.3)) == pytest.approx(1.0)      # modulo a half turn
+
+
+def test_a_segment_of_touching_objects_falls_back_to_the_grasps():
+    """A segment centre farther than object_radius_m from the grasp (two fish touching): the
+    grasps connected to the tracked one measure its object instead."""
+    cfg = PAPER.model_copy(update={"object_centre": True})
+    c = make_ctrl(cfg)
+    grasps = np.array([[0.45, 0.0, -0.2], [0.47, 0.0, -0.2]])
+    r = result(grasps, 0.0)
+    objects = np.tile([0.55, 0.05, -0.19, 1.0, 0.0, 0.0], (2, 1))   # 11 cm away
+    c.on_perception(PerceptionResult(r.grasps, r.features, r.stamp_ns, r.base_T_cam,
+                                     objects=objects), 0.0, FAR_TCP)
+    assert c.predictor.predict(0.0).position == pytest.approx([0.46, 0.0, -0.2])
