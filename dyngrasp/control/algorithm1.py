@@ -280,9 +280,10 @@ class DynamicGraspController:
         self.predictor.update(stamp_s, position, yaw)
 
     def _object_of(self, grasps, idx: int, objects: np.ndarray | None) -> tuple[np.ndarray, float]:
-        """(centre at the grasp's height, long-axis yaw) of grasp idx's object, base frame. A
-        segment centre farther than object_radius_m from the grasp is of objects touching each
-        other (two fish side by side): then the grasps connected to it measure it."""
+        """(centre, long-axis yaw) of grasp idx's object, base frame: its cloud segment's (at the
+        grasp's height: the segment is the object's visible top), else the grasps connected to
+        it. A segment centre farther than object_radius_m from the grasp is of objects touching
+        each other (two fish side by side): the grasps measure it then."""
         g = grasps.translations[idx]
         if self.cfg.object_source == "cloud" and objects is not None \
                 and np.isfinite(objects[idx, :3]).all() \
