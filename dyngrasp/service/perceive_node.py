@@ -103,7 +103,9 @@ class PerceiveNode:
             compute_ms = 1e3 * (time.perf_counter() - t0)
             self._compute_ms.append(compute_ms)
             g = result.grasps
-            objects = np.zeros((0, 6)) if result.objects is None else result.objects
+            objects = result.objects
+            if objects is None or not np.isfinite(objects).all():   # receivers refuse non-finite
+                objects = np.zeros((0, 6))
             self._pub.put(msg.encode(msg.Grasps(g.grasp_group_array, result.features.astype(np.float32),
                                                 result.base_T_cam, np.array([compute_ms]), objects),
                                      header.seq, header.stamp_ns, header.frame_id))
