@@ -178,12 +178,14 @@ class DynamicGraspController:
         self._tcp_now = base_T_tcp_now.copy()
         if self.state is State.GRASPING:
             # Keep refining the grasp target while the fingers close, if the track holds.
-            idx = self._associate(grasps, features, stamp_s)
+            expected = self.predictor.predict(stamp_s)
+            idx = self._associate(grasps, features, expected)
             if idx is not None:
-                self._add(grasps, idx, stamp_s, objects)
+                self._add(grasps, idx, stamp_s, objects, expected)
                 self._set_grasp_goal(now_s)
             return
         new_track = self.target is None
+        expected = None   # where the predictor has the track at the frame's stamp
         if new_track:
             if len(grasps) == 0:
                 return
@@ -195,14 +197,15 @@ class DynamicGraspController:
             self.track_started_s = stamp_s
             self._enter(State.TRACKING, now_s)
         else:
-            idx = self._associate(grasps, features, stamp_s)  # line 14
+            expected = self.predictor.predict(stamp_s)
+            idx = self._associate(grasps, features, expected)  # line 14
             if idx is None:                              # lines 7-9, after a grace period
                 if stamp_s - self.last_seen_s > self.cfg.lost_after_s:
                     self._go_ready(now_s, "no grasps" if len(grasps) == 0 else "association lost")
                 else:
                     self._coast(now_s)
                 return
-        self._add(grasps, idx, stamp_s, objects)
+        self._add(grasps, idx, stamp_s, objects, expected)
         if new_track:
             self._emit("track_started", now_s, stamp_s=stamp_s, target_xyz=self.target[:3, 3].tolist())
         if not self._try_trigger(now_s, base_T_tcp_now):
@@ -247,19 +250,21 @@ class DynamicGraspController:
         goal[2, 3] += min(self.cfg.approach_cone * miss, self.cfg.approach_cone_max_m)
         self.goal = MotionGoal(goal, self._prediction_twist())
 
-    def _associate(self, grasps, features, stamp_s: float) -> int | None:
+    def _associate(self, grasps, features, expected: Prediction) -> int | None:
         """The tracker's pick among this frame's grasps. It is shown the tracked grasp where
         the predictor expects it at the frame's stamp (its object's predicted centre plus the
         grasp's place on it): after a gap the last sighting is stale."""
         if len(grasps) == 0:
             return None
-        expected = self.target.copy()
-        expected[:3, 3] = self.predictor.predict(stamp_s).position + self._grasp_offset
-        return self.tracker.select(grasps, features, expected)
+        base_T_expected = self.target.copy()
+        base_T_expected[:3, 3] = expected.position + self._grasp_offset
+        return self.tracker.select(grasps, features, base_T_expected)
 
-    def _add(self, grasps, idx: int, stamp_s: float, objects: np.ndarray | None = None) -> None:
+    def _add(self, grasps, idx: int, stamp_s: float, objects: np.ndarray | None,
+             expected: Prediction | None) -> None:
         """Line 16: buffer the selected grasp (the predictor owns the buffer), measured at its
-        object's centre (`object_centre`)."""
+        object's centre (`object_centre`); `expected` (None on a track's first frame) is where
+        the predictor had it, for the innovation line 18 checks."""
         first = self.target is None
         self.target = grasps.poses()[idx]
         self.target_depth = float(grasps.depths[idx])
@@ -273,9 +278,8 @@ class DynamicGraspController:
             position, axis = self._object_of(grasps, idx, objects)
             self._grasp_offset = self.target[:3, 3] - position   # the grasp rides on its object
             yaw = unwrap_half_turn(axis, yaw)
-        if not first:
-            miss = self.predictor.predict(stamp_s).position[:2] - position[:2]
-            self._innovations.append(float(np.hypot(*miss)))
+        if expected is not None:
+            self._innovations.append(float(np.hypot(*(expected.position[:2] - position[:2]))))
         self._updates += 1
         self.predictor.update(stamp_s, position, yaw)
 
@@ -285,18 +289,17 @@ class DynamicGraspController:
         it. A segment centre farther than object_radius_m from the grasp is of objects touching
         each other (two fish side by side): the grasps measure it then."""
         g = grasps.translations[idx]
+        segment = None
         if self.cfg.object_source == "cloud" and objects is not None \
                 and np.isfinite(objects[idx, :3]).all() \
                 and np.hypot(*(objects[idx, :2] - g[:2])) <= self.cfg.object_radius_m:
-            centre = np.array([*objects[idx, :2], g[2]])
-            ax = objects[idx, 3:5]
-            if np.hypot(*ax) > 0.5:   # elongated and not standing on end
-                return centre, float(np.arctan2(ax[1], ax[0]))
-            own = object_grasps(grasps.translations, idx, self.cfg.object_link_m,
-                                self.cfg.object_radius_m)
-            return centre, self._grasps_yaw(grasps, own)
+            segment = objects[idx]
+            if np.hypot(*segment[3:5]) > 0.5:   # elongated and not standing on end
+                return np.array([*segment[:2], g[2]]), float(np.arctan2(segment[4], segment[3]))
         own = object_grasps(grasps.translations, idx, self.cfg.object_link_m,
                             self.cfg.object_radius_m)
+        if segment is not None:   # a round segment: its centre, the grasps' yaw
+            return np.array([*segment[:2], g[2]]), self._grasps_yaw(grasps, own)
         axis = long_axis_yaw(grasps.translations[own])
         return grasps.translations[own].mean(axis=0), \
             self._grasps_yaw(grasps, own) if axis is None else axis

@@ -10,19 +10,17 @@ Base frame throughout."""
 from __future__ import annotations
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
+
+from dyngrasp.perception.objects import cluster
 
 
 def object_grasps(translations: np.ndarray, idx: int, link_m: float, radius_m: float) -> np.ndarray:
     """Indices of the grasps connected to grasp `idx` by chains of grasps closer than link_m,
     kept within radius_m of it (two touching objects stay apart beyond that)."""
     near = np.flatnonzero(np.linalg.norm(translations - translations[idx], axis=1) <= radius_m)
-    pairs = cKDTree(translations[near]).query_pairs(link_m, output_type="ndarray")
     # Pairs, not distances: two grasps at one point (other angles) are linked too.
-    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(near),) * 2)
-    _, labels = connected_components(graph, directed=False)
+    labels = cluster(translations[near], cKDTree(translations[near]), link_m)
     own = labels[int(np.flatnonzero(near == idx)[0])]
     return near[labels == own]
 
