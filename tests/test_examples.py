@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from dyngrasp.config import CellConfig
-from tests.service.cell import free_endpoint
+from tests.service.cell import free_endpoint, wait_until
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -34,8 +34,14 @@ def test_the_minimal_robot_process_is_driven_by_the_controller(tmp_path):
     cfg = CellConfig().model_dump()
     cfg["service"]["endpoint"] = endpoint
     cell.write_text(json.dumps(cfg))
-    control = subprocess.Popen([sys.executable, "-m", "dyngrasp.cli", "control", "--config", str(cell)])
+    log = tmp_path / "control.log"
+    with log.open("w") as err:
+        control = subprocess.Popen([sys.executable, "-m", "dyngrasp.cli", "control", "--config", str(cell)],
+                                   stderr=err)
     try:
+        # The robot runs 6 s: start it once the controller is up (its imports and first numba
+        # loads take seconds on a loaded machine), so the count measures answers, not start-up.
+        wait_until(lambda: "control: up on" in log.read_text(), 60, "the controller up")
         done = subprocess.run([sys.executable, str(ROOT / "examples" / "robot_process.py"),
                                "--endpoint", endpoint, "--seconds", "6"],
                               capture_output=True, text=True, timeout=60, cwd=ROOT)
