@@ -201,11 +201,19 @@ class KalmanConfig(_Section):
     """filterpy Kalman filter on grasp position and yaw."""
 
     model: Literal["cv", "ca"] = Field("cv", description="Constant velocity or acceleration.")
+    motion: Literal["free", "along_axis"] = Field("free", description=(
+        "How a prediction extrapolates: free, the filter's velocity as it is; along_axis, its "
+        "horizontal part along the tracked yaw axis, on the arc the yaw rate turns that axis "
+        "through (a fish swims along its body: its sideways speed is ~0)."))
     accel_noise: float = Field(1.5, gt=0, description="Process noise (m/s^2 for cv, m/s^3 for ca).")
     z_accel_noise: float = Field(0.3, gt=0, description=(
         "Process noise on height: fish keep their depth, a grasp's height jitters with the view."))
     yaw_accel_noise: float = Field(6.0, gt=0, description="Process noise on yaw (rad/s^2).")
     position_noise_m: float = Field(0.004, gt=0)
+    across_noise_m: float | None = Field(None, gt=0, description=(
+        "Horizontal measurement noise across the measured yaw axis (position_noise_m is then "
+        "along it and vertical): a partly seen long object's centre slides along its length, "
+        "not across it. None: isotropic."))
     yaw_noise_rad: float = Field(0.06, gt=0)
     gate_chi2: float = Field(16.3, gt=0, description="Mahalanobis^2 gate (chi2, 4 dof, 99.7%).")
     max_gated: int = Field(3, ge=1, description="Consecutive outliers that restart the filter.")
@@ -243,6 +251,10 @@ class ControllerConfig(_Section):
         "With object_centre, the object measured as: cloud, the segment of the cloud the grasp "
         "lies on (its centre and long axis, from perception); grasps, the grasps connected to "
         "it. A perception that reports no segments (oracle) falls back to grasps."))
+    object_seen_end: bool = Field(True, description=(
+        "With object_source cloud: a segment that the edge of view cuts at one end (a wrist "
+        "camera close over a long object) is centred from its seen end and the object's length "
+        "in this track's uncut views; its centroid would slide toward the seen end."))
     object_link_m: float = Field(0.03, gt=0, le=0.2, description="Grasps this close are one object.")
     object_radius_m: float = Field(0.06, gt=0, le=0.5, description="An object reaches no farther.")
     wrist_yaw_limit_deg: float = Field(100.0, ge=30, le=175, description=(
@@ -271,6 +283,10 @@ class ControllerConfig(_Section):
         "Close once the TCP is this near the grasp: fingers closing on the way down land on "
         "the fish's back and push it away."))
     close_delay_s: float = Field(0.4, ge=0, le=1, description="Grasp entry -> close, at the latest.")
+    refine_while_grasping: bool = Field(True, description=(
+        "Keep measuring the target while the TCP descends and the fingers close (the paper's). "
+        "False: the grasp goal set at line 18 stands; a wrist camera that close sees only the "
+        "object's far end (its near end is inside the minimum range)."))
     lift_height_m: float = Field(0.15, gt=0.05, le=0.5, description="Above the water surface.")
     max_approach_tilt_deg: float = Field(30.0, gt=0, le=90, description="Grasps steeper are ignored.")
     nearest_max_jump_m: float = Field(0.06, gt=0, description="nearest: farther is a lost track.")

@@ -21,6 +21,7 @@ from dyngrasp.control.safety import WorkspaceBox
 from dyngrasp.control.trackers import Tracker
 from dyngrasp.geometry import make_T, rot_z, rotation_angle, tool_yaw, top_down_R, wrap_angle
 from dyngrasp.perception.base import PerceptionResult
+from dyngrasp.perception.objects import AXIS, CUT, EXTENT, OBJECT_DIM
 from robots.gripper import base_T_tcp_from_grasp
 
 
@@ -124,6 +125,7 @@ class DynamicGraspController:
         self._grasp_offset = np.zeros(3)   # tracked grasp minus its object's measured centre
         self._updates = 0                  # measurements of this track
         self._innovations: deque[float] = deque(maxlen=3)   # their horizontal prediction errors
+        self._lengths: deque[float] = deque(maxlen=5)       # its object's length, uncut views
         self._last_check_s = -np.inf
         self.base_T_tcp_pred: np.ndarray | None = None   # where line 18 last aimed
 
@@ -177,6 +179,8 @@ class DynamicGraspController:
         stamp_s = result.stamp_ns * 1e-9
         self._tcp_now = base_T_tcp_now.copy()
         if self.state is State.GRASPING:
+            if not self.cfg.refine_while_grasping:
+                return
             # Keep refining the grasp target while the fingers close, if the track holds.
             expected = self.predictor.predict(stamp_s)
             idx = self._associate(grasps, features, expected)
@@ -295,7 +299,8 @@ class DynamicGraspController:
                 and np.hypot(*(objects[idx, :2] - g[:2])) <= self.cfg.object_radius_m:
             segment = objects[idx]
             if np.hypot(*segment[3:5]) > 0.5:   # elongated and not standing on end
-                return np.array([*segment[:2], g[2]]), float(np.arctan2(segment[4], segment[3]))
+                centre = self._seen_centre(segment)
+                return np.array([*centre[:2], g[2]]), float(np.arctan2(segment[4], segment[3]))
         own = object_grasps(grasps.translations, idx, self.cfg.object_link_m,
                             self.cfg.object_radius_m)
         if segment is not None:   # a round segment: its centre, the grasps' yaw
@@ -303,6 +308,23 @@ class DynamicGraspController:
         axis = long_axis_yaw(grasps.translations[own])
         return grasps.translations[own].mean(axis=0), \
             self._grasps_yaw(grasps, own) if axis is None else axis
+
+    def _seen_centre(self, segment: np.ndarray) -> np.ndarray:
+        """An elongated segment's centre (base frame): its centroid, or, with one end cut by the
+        edge of view, half the object's length (median of this track's uncut views) back from
+        the end that is seen."""
+        centre = segment[:3]
+        if not self.cfg.object_seen_end or len(segment) < OBJECT_DIM:
+            return centre
+        (lo, hi), (cut_lo, cut_hi) = segment[EXTENT], segment[CUT] > 0.5
+        if not cut_lo and not cut_hi:
+            self._lengths.append(float(hi - lo))
+            return centre
+        if cut_lo == cut_hi or not self._lengths:
+            return centre
+        half = 0.5 * float(np.median(self._lengths))
+        along = min(hi - half, 0.0) if cut_lo else max(lo + half, 0.0)
+        return centre + along * segment[AXIS]
 
     @staticmethod
     def _grasps_yaw(grasps, own: np.ndarray) -> float:

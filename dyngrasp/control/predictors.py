@@ -96,9 +96,10 @@ class KalmanPredictor:
         kf.x[:4] = z
         kf.H = np.zeros((4, n))
         kf.H[:, :4] = np.eye(4)
-        r = np.array([self.cfg.position_noise_m] * 3 + [self.cfg.yaw_noise_rad]) ** 2
-        kf.R = np.diag(r)
-        kf.P = np.diag(np.concatenate([r, np.full(4 * (self.order - 1), 0.3 ** 2)]))
+        kf.R = self._R(float(z[3]))
+        kf.P = np.zeros((n, n))
+        kf.P[:4, :4] = kf.R
+        kf.P[4:, 4:] = np.eye(4 * (self.order - 1)) * 0.3 ** 2
         self.kf, self.stamp_s = kf, stamp_s
 
     def _F(self, dt: float) -> np.ndarray:
@@ -133,6 +134,7 @@ class KalmanPredictor:
         dt = stamp_s - self.stamp_s
         kf.predict(F=self._F(dt), Q=self._Q(dt))
         self.stamp_s = stamp_s
+        kf.R = self._R(yaw)
         y = z - kf.H @ kf.x
         S = kf.H @ kf.P @ kf.H.T + kf.R
         if float(y @ np.linalg.solve(S, y)) > self.cfg.gate_chi2:
@@ -147,10 +149,40 @@ class KalmanPredictor:
         kf.update(z)
         return True
 
+    def _R(self, yaw: float) -> np.ndarray:
+        """Measurement noise for a measurement at `yaw`: with across_noise_m, the horizontal
+        block is diag(along, across)^2 turned to the measured axis."""
+        c = self.cfg
+        R = np.diag(np.array([c.position_noise_m] * 3 + [c.yaw_noise_rad]) ** 2)
+        if c.across_noise_m is not None:
+            u = np.array([np.cos(yaw), np.sin(yaw)])
+            n = np.array([-u[1], u[0]])
+            R[:2, :2] = c.position_noise_m ** 2 * np.outer(u, u) + c.across_noise_m ** 2 * np.outer(n, n)
+        return R
+
     def predict(self, at_s: float) -> Prediction:
         kf = self.kf
-        x = self._F(at_s - self.stamp_s) @ kf.x
-        return Prediction(x[:3].copy(), float(x[3]), x[4:7].copy(), float(x[7]))
+        dt = at_s - self.stamp_s
+        x = self._F(dt) @ kf.x
+        if self.cfg.motion == "free":
+            return Prediction(x[:3].copy(), float(x[3]), x[4:7].copy(), float(x[7]))
+        return along_axis(kf.x[:3], float(kf.x[3]), kf.x[4:7], float(kf.x[7]), dt, x[2], x[6])
+
+
+def along_axis(p: np.ndarray, yaw: float, v: np.ndarray, yaw_rate: float, dt: float,
+               z: float, vz: float) -> Prediction:
+    """Unicycle extrapolation over dt: the speed along the axis at `yaw` (sign kept: the axis
+    is a line), on the arc `yaw_rate` turns it through; height z and its rate as given."""
+    u = np.array([np.cos(yaw), np.sin(yaw)])
+    speed = float(v[:2] @ u)
+    turn = yaw_rate * dt
+    yaw_t = yaw + turn
+    if abs(turn) < 1e-6:
+        moved = speed * dt * u
+    else:
+        moved = speed / yaw_rate * np.array([np.sin(yaw_t) - np.sin(yaw), np.cos(yaw) - np.cos(yaw_t)])
+    velocity = np.array([speed * np.cos(yaw_t), speed * np.sin(yaw_t), vz])
+    return Prediction(np.array([*(p[:2] + moved), z]), yaw_t, velocity, yaw_rate)
 
 
 def make_predictor(name: str, buffer_size: int, kalman: KalmanConfig) -> Predictor:

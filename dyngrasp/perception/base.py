@@ -23,18 +23,20 @@ class PerceptionResult:
     stamp_ns: int             # capture time of the frame
     base_T_cam: np.ndarray    # camera pose at capture
     compute_s: float = 0.0    # time perception took
-    objects: np.ndarray | None = None   # (N, 6) per grasp: its object's centre, long axis
+    objects: np.ndarray | None = None   # (N, OBJECT_DIM) per grasp: its object (objects.py)
 
     def grasps_in_base(self) -> GraspGroup:
         return self.grasps.transform(self.base_T_cam)
 
     def objects_in_base(self) -> np.ndarray | None:
-        """(N, 6) per grasp, base frame: its object's observed centre and unit long axis
-        (zeros where not elongated); None when the perception measures no objects."""
+        """(N, OBJECT_DIM) per grasp, base frame: its object's observed centre, unit long axis
+        (zeros where not elongated), extent and cut ends (`perception.objects`); None when the
+        perception measures no objects."""
         if self.objects is None:
             return None
         R, t = self.base_T_cam[:3, :3], self.base_T_cam[:3, 3]
-        return np.column_stack([self.objects[:, :3] @ R.T + t, self.objects[:, 3:] @ R.T])
+        return np.column_stack([self.objects[:, :3] @ R.T + t, self.objects[:, 3:6] @ R.T,
+                                self.objects[:, 6:]])
 
 
 class Perception(Protocol):

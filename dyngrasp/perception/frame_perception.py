@@ -16,14 +16,15 @@ from dyngrasp.perception.cloud import (PointCloud, cloud_from_rgbd, crop, outsid
                                        voxel_downsample)
 from dyngrasp.perception.detector import make_detector
 from dyngrasp.perception.frame import RGBDFrame
-from dyngrasp.perception.objects import grasp_objects
+from dyngrasp.perception.objects import at_edge_of_view, grasp_objects
 
 
 class FramePerception:
     """Grasps on whatever lies in the workspace, approaching within a cone about straight down.
     Features per grasp: the detector's (analytic: the mean colour near the grasp; learned: the
-    association module's feature vector), then the pose. Objects per grasp: the centre and long
-    axis of the cloud segment it lies on (`perception.objects`)."""
+    association module's feature vector), then the pose. Objects per grasp: the centre, long
+    axis and extent of the cloud segment it lies on, and which of its ends the edge of view
+    cuts (`perception.objects`)."""
 
     def __init__(self, cfg: PerceptionConfig, camera: CameraConfig, tcp_T_cam: np.ndarray,
                  seed: int = 0, detector: str = "analytic"):
@@ -42,7 +43,10 @@ class FramePerception:
         features = np.column_stack([feats, grasps.pose_params()]) if len(grasps) \
             else np.zeros((0, feats.shape[1] + POSE_DIM))
         t2 = time.perf_counter()
-        objects = grasp_objects(cloud.points, grasps.translations, self.cfg.segment_link_m)
+        h, w = frame.depth.shape
+        edge = at_edge_of_view(cloud.points, frame.K, w, h, self.camera.min_range_m)
+        objects = grasp_objects(cloud.points, grasps.translations, self.cfg.segment_link_m,
+                                at_edge=edge)
         t3 = time.perf_counter()
         self.last_stats = {"cloud_ms": 1e3 * (t1 - t0), "detection_ms": 1e3 * (t2 - t1),
                            "objects_ms": 1e3 * (t3 - t2), "points": float(len(cloud)),

@@ -17,9 +17,10 @@ from typing import ClassVar
 import numpy as np
 
 from dyngrasp.exceptions import MessageError
+from dyngrasp.perception.objects import OBJECT_DIM
 
 MAGIC = b"DGRP"
-VERSION = 2   # 2: Grasps carries objects
+VERSION = 3   # 2: Grasps carries objects; 3: with their extent and cut ends
 _HEADER = struct.Struct("<4sHHQq")
 _DTYPES = {1: np.dtype("<f4"), 2: np.dtype("<f8"), 3: np.dtype("u1"), 4: np.dtype("<u2"),
            5: np.dtype("<i8")}
@@ -71,8 +72,9 @@ class RgbdFrame(_Body):
 class Grasps(_Body):
     """Grasps (N, 17) f64 in graspnetAPI's layout, camera frame of the source frame; features
     (N, C) f32; base_T_cam (4, 4) f64 of the source frame; timing [compute_ms] f64; objects
-    (N, 6) f64, per grasp its object's centre and unit long axis (camera frame; zeros: not
-    elongated), or (0, 6) when the perception measures no objects."""
+    (N, 10) f64, per grasp its object's centre, unit long axis (camera frame; zeros: not
+    elongated), extent back and forward along the axis and cut flags of those two ends
+    (`dyngrasp.perception.objects`), or (0, 10) when the perception measures no objects."""
 
     grasps: np.ndarray
     features: np.ndarray
@@ -81,7 +83,7 @@ class Grasps(_Body):
     objects: np.ndarray
     TYPE: ClassVar[MessageType] = MessageType.GRASPS
     FIELDS = (("grasps", "<f8", (-1, 17)), ("features", "<f4", (-1, -1)),
-              ("base_T_cam", "<f8", (4, 4)), ("timing", "<f8", (1,)), ("objects", "<f8", (-1, 6)))
+              ("base_T_cam", "<f8", (4, 4)), ("timing", "<f8", (1,)), ("objects", "<f8", (-1, OBJECT_DIM)))
 
     @property
     def objects_or_none(self) -> np.ndarray | None:

@@ -18,6 +18,7 @@ from dyngrasp.config import CellConfig
 from dyngrasp.exceptions import MessageError
 from dyngrasp.perception.factory import make_perception
 from dyngrasp.perception.frame import RGBDFrame
+from dyngrasp.perception.objects import OBJECT_DIM
 from dyngrasp.service import messages as msg
 from dyngrasp.service.keys import CellKeys
 from dyngrasp.service.session import JSON, Inbox, from_json, to_json
@@ -105,7 +106,7 @@ class PerceiveNode:
             g = result.grasps
             objects = result.objects
             if objects is None or not np.isfinite(objects).all():   # receivers refuse non-finite
-                objects = np.zeros((0, 6))
+                objects = np.zeros((0, OBJECT_DIM))
             self._pub.put(msg.encode(msg.Grasps(g.grasp_group_array, result.features.astype(np.float32),
                                                 result.base_T_cam, np.array([compute_ms]), objects),
                                      header.seq, header.stamp_ns, header.frame_id))

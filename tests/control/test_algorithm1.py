@@ -384,3 +384,28 @@ def test_a_segment_of_touching_objects_falls_back_to_the_grasps():
     c.on_perception(PerceptionResult(r.grasps, r.features, r.stamp_ns, r.base_T_cam,
                                      objects=objects), 0.0, FAR_TCP)
     assert c.predictor.predict(0.0).position == pytest.approx([0.46, 0.0, -0.2])
+
+
+def test_a_segment_cut_by_the_edge_of_view_is_centred_from_its_seen_end():
+    """Close over a long object the wrist camera sees only its far end: the centroid slides
+    there. The controller centres it half the length (from the uncut views) back from the end
+    it sees instead."""
+    cfg = PAPER.model_copy(update={"object_centre": True})
+    c = make_ctrl(cfg)
+    fed = []
+    update = c.predictor.update
+    c.predictor.update = lambda t, p, yaw: fed.append(np.array(p)) or update(t, p, yaw)
+    axis = np.array([1.0, 0.0, 0.0])
+    grasps = np.array([[0.5, 0.0, -0.2]])
+    whole = np.r_[0.5, 0.0, -0.19, axis, -0.05, 0.05, 0.0, 0.0]          # 10 cm, both ends seen
+    far_half = np.r_[0.53, 0.0, -0.19, axis, -0.02, 0.02, 1.0, 0.0]      # the back end cut
+    for k, obj in enumerate([whole, whole, far_half]):
+        r = result(grasps, 0.1 * k)
+        c.on_perception(PerceptionResult(r.grasps, r.features, r.stamp_ns, r.base_T_cam,
+                                         objects=obj[None]), 0.1 * k, FAR_TCP)
+    assert fed[-1] == pytest.approx([0.5, 0.0, -0.2])
+    c.configure(cfg.model_copy(update={"object_seen_end": False}))
+    r = result(grasps, 0.3)
+    c.on_perception(PerceptionResult(r.grasps, r.features, r.stamp_ns, r.base_T_cam,
+                                     objects=far_half[None]), 0.3, FAR_TCP)
+    assert fed[-1] == pytest.approx([0.53, 0.0, -0.2])

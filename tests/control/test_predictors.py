@@ -127,3 +127,49 @@ def test_kalman_height_follows_slower_than_the_plane():
         kf.update(0.1 * k, np.array([0.4 + j, 0.0, -0.2 + j]), 0.0)
     v = kf.predict(2.9).velocity
     assert abs(v[2]) < 0.3 * abs(v[0])
+
+
+def arc(n: int, speed: float = 0.1, yaw_rate: float = 1.0, start_yaw: float = 0.3):
+    """(t, p, yaw) of a fish swimming along its body on a circle, at frame rate DT."""
+    r = speed / yaw_rate
+    out = []
+    for k in range(n):
+        t = k * DT
+        yaw = start_yaw + yaw_rate * t
+        centre = np.array([0.4 - r * np.sin(start_yaw), 0.1 + r * np.cos(start_yaw)])
+        xy = centre + r * np.array([np.sin(yaw), -np.cos(yaw)])
+        out.append((t, np.array([*xy, -0.2]), yaw))
+    return out
+
+
+def test_along_axis_follows_a_turning_fish_better_than_free():
+    """0.4 s ahead of a fish on a 10 cm circle, the unicycle extrapolation lands nearer
+    than the straight line of the free filter (the body axis is measured, yaw modulo pi)."""
+    samples, truth = arc(30), arc(30 + 12)
+    err = {}
+    for motion in ("free", "along_axis"):
+        pred = KalmanPredictor(KalmanConfig(motion=motion))
+        for t, p, yaw in samples:
+            pred.update(t, p, yaw + np.pi * (t > 0.5))   # the axis flips: a line, not a heading
+        out = pred.predict(truth[-1][0])
+        err[motion] = float(np.linalg.norm(out.position[:2] - truth[-1][1][:2]))
+    assert err["along_axis"] < 0.3 * err["free"]
+    assert err["along_axis"] < 0.005
+
+
+def test_across_noise_keeps_the_sharp_component():
+    """A turning fish measured 3 cm off along its body, exactly across it: with
+    across_noise_m the estimate keeps to the body's line, isotropic noise smooths it off."""
+    rng = np.random.default_rng(0)
+    samples = arc(45, speed=0.08, yaw_rate=1.2)
+    errs = {}
+    for across in (None, 0.003):
+        pred = KalmanPredictor(KalmanConfig(position_noise_m=0.03, accel_noise=0.3, across_noise_m=across))
+        off = []
+        for t, p, yaw in samples:
+            u = np.array([np.cos(yaw), np.sin(yaw), 0.0])
+            pred.update(t, p + rng.normal(0, 0.03) * u, yaw)
+            n = np.array([-u[1], u[0]])
+            off.append(abs((pred.predict(t).position - p)[:2] @ n))
+        errs[across] = np.mean(off[15:])
+    assert errs[0.003] < 0.5 * errs[None]

@@ -102,7 +102,7 @@ def test_malformed_messages_are_counted_and_dropped(cell):
     before = client.status()["inputs"]
     for key, junk in (("robot/state", b"garbage"), ("perception/grasps", b"DGRP" + b"\0" * 40),
                       ("robot/state", msg.encode(msg.Grasps(np.zeros((0, 17)), np.zeros((0, 3), np.float32),
-                                                            np.eye(4), np.zeros(1), np.zeros((0, 6))), 0, 0))):
+                                                            np.eye(4), np.zeros(1), np.zeros((0, 10))), 0, 0))):
         client.session.put(client.key(key), junk)
     after = wait_until(lambda: (s := _status(client)) and s["inputs"]["robot"]["malformed"]
                        >= before["robot"]["malformed"] + 2 and s, 10, "malformed counts")

@@ -16,9 +16,9 @@ def frame():
 def test_round_trips_keep_every_array():
     for body in (frame(),
                  Grasps(np.ones((5, 17)), np.zeros((5, 15), np.float32), np.eye(4), np.array([12.5]),
-                        np.ones((5, 6))),
+                        np.ones((5, 10))),
                  Grasps(np.zeros((0, 17)), np.zeros((0, 15), np.float32), np.eye(4), np.array([1.0]),
-                        np.zeros((0, 6))),
+                        np.zeros((0, 10))),
                  RobotState(np.arange(7.0), np.zeros(7), np.array([0.085])),
                  JointCommand(np.arange(7.0), np.zeros(7), np.zeros(7), np.array([0.0]))):
         header, out = decode(encode(body, seq=42, stamp_ns=123_456_789, frame_id="wrist_cam"))
@@ -26,7 +26,7 @@ def test_round_trips_keep_every_array():
         assert header.frame_id == "wrist_cam"
         for name, _, _ in body.FIELDS:
             np.testing.assert_array_equal(getattr(out, name), getattr(body, name))
-        if isinstance(body, Grasps):   # (0, 6) objects: none measured
+        if isinstance(body, Grasps):   # (0, 10) objects: none measured
             assert (out.objects_or_none is None) == (len(body.grasps) == 0)
     assert RgbdFrame.encoding() == "application/octet-stream;dyngrasp.RgbdFrame/v2"
 
