@@ -283,16 +283,20 @@ class ControllerConfig(_Section):
         "Close once the TCP is this near the grasp: fingers closing on the way down land on "
         "the fish's back and push it away."))
     close_delay_s: float = Field(0.4, ge=0, le=1, description="Grasp entry -> close, at the latest.")
-    refine_while_grasping: bool = Field(True, description=(
+    refine_while_grasping: bool = Field(False, description=(
         "Keep measuring the target while the TCP descends and the fingers close (the paper's). "
-        "False: the grasp goal set at line 18 stands; a wrist camera that close sees only the "
-        "object's far end (its near end is inside the minimum range)."))
+        "False: the prediction made at line 18 stands (the goal still moves on it with lead_s); "
+        "a wrist camera that close sees only the object's far end, inside its minimum range."))
     lift_height_m: float = Field(0.15, gt=0.05, le=0.5, description="Above the water surface.")
     max_approach_tilt_deg: float = Field(30.0, gt=0, le=90, description="Grasps steeper are ignored.")
     nearest_max_jump_m: float = Field(0.06, gt=0, description="nearest: farther is a lost track.")
     nearest_rotation_weight_m: float = Field(0.1, ge=0, le=1, description=(
         "nearest: distance a half turn of orientation counts as (0: position alone)."))
     association: AssociationTrackerConfig = AssociationTrackerConfig()
+    track_from_ready_m: float | None = Field(0.03, gt=0, le=1, description=(
+        "A new track starts only on a frame captured once the TCP is this near the ready "
+        "(observation) pose: from lower, after an attempt, the wrist camera sees its own closed "
+        "fingers and objects too near to see whole. None: on any frame (the paper's)."))
     lost_after_s: float = Field(0.3, ge=0, le=2, description=(
         "A target unseen this long is lost (paper: 0, at once); meanwhile the prediction coasts."))
     empty_grasp_width_m: float = Field(0.004, ge=0, description="Closed narrower: nothing held.")
@@ -301,10 +305,14 @@ class ControllerConfig(_Section):
     workspace_margin_m: float = Field(0.06, ge=0, description="Shrinks the tank for target choice.")
     # Camera grasps jitter by centimetres from frame to frame (which grasps of a body the
     # detector returns, their angle bins): smoothed harder than the oracle's exact poses.
+    # Fish swim along their bodies (sideways speed ~0): both filters extrapolate along the
+    # tracked axis. A camera's segment centre slides along the body, not across it.
     kalman: KalmanConfig = Field(KalmanConfig(position_noise_m=0.03, accel_noise=0.3, yaw_noise_rad=0.3,
-                                              yaw_accel_noise=0.5), description=(
+                                              yaw_accel_noise=0.5, motion="along_axis",
+                                              across_noise_m=0.005), description=(
         "The filter for camera perception (analytic, learned)."))
-    kalman_oracle: KalmanConfig = Field(KalmanConfig(), description="The filter for the oracle baseline.")
+    kalman_oracle: KalmanConfig = Field(KalmanConfig(motion="along_axis"), description=(
+        "The filter for the oracle baseline."))
 
     @model_validator(mode="after")
     def _tracker_needs_features(self) -> ControllerConfig:

@@ -108,6 +108,7 @@ class DynamicGraspController:
         self._state_since = 0.0
         self._closing = self._releasing = False
         self._close_started_s = self._release_started_s = 0.0
+        self._ready_since_s: float | None = None   # when the TCP got back to the ready pose
 
     # --- bookkeeping --------------------------------------------------------------------------
 
@@ -141,6 +142,7 @@ class DynamicGraspController:
             self._emit("lost", now_s, reason=reason)
         self._reset_track()
         self._enter(State.READY, now_s)
+        self._ready_since_s = None
         self.goal = MotionGoal(self.base_T_ready.copy(), np.zeros(6))
 
     def abort(self, now_s: float, reason: str) -> None:
@@ -191,7 +193,7 @@ class DynamicGraspController:
         new_track = self.target is None
         expected = None   # where the predictor has the track at the frame's stamp
         if new_track:
-            if len(grasps) == 0:
+            if len(grasps) == 0 or not self._observing(stamp_s):
                 return
             idx = int(np.argmax(grasps.scores))          # line 12: best grasp, first frame
             self.tracker.start(features[idx])
@@ -214,6 +216,11 @@ class DynamicGraspController:
             self._emit("track_started", now_s, stamp_s=stamp_s, target_xyz=self.target[:3, 3].tolist())
         if not self._try_trigger(now_s, base_T_tcp_now):
             self._set_pregrasp_goal(self.base_T_tcp_pred)                 # line 24
+
+    def _observing(self, stamp_s: float) -> bool:
+        """Whether a frame captured at stamp_s may start a track: taken from the ready pose."""
+        return self.cfg.track_from_ready_m is None or \
+            (self._ready_since_s is not None and stamp_s >= self._ready_since_s)
 
     def _try_trigger(self, now_s: float, base_T_tcp_now: np.ndarray) -> bool:
         """Line 18 on the prediction for now + horizon: start the grasp when the TCP is there.
@@ -366,6 +373,10 @@ class DynamicGraspController:
         self.gripper_action = None
         self._tcp_now = base_T_tcp_now.copy()
         due = now_s - self._last_check_s >= cfg.trigger_check_period_s
+        if self.state is State.READY and self._ready_since_s is None and \
+                self.cfg.track_from_ready_m is not None and \
+                np.linalg.norm(base_T_tcp_now[:3, 3] - self.base_T_ready[:3, 3]) < cfg.track_from_ready_m:
+            self._ready_since_s = now_s
         if self.state is State.TRACKING and not self._coasting and due:
             # Between frames the prediction moves on: line 18 again, else the new pre-grasp.
             if not self._try_trigger(now_s, base_T_tcp_now):

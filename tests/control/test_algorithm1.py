@@ -38,7 +38,8 @@ def empty(stamp_s: float) -> PerceptionResult:
 
 
 PAPER = ControllerConfig(approach_cone=0.0, object_centre=False, trigger_min_updates=0,
-                         trigger_max_innovation_m=None)
+                         trigger_max_innovation_m=None, track_from_ready_m=None,
+                         refine_while_grasping=True)
 # The test grasps (yaw 0) put the TCP at tool yaw pi: the ready pose faces the same way.
 READY_TCP = make_T(top_down_R(np.pi), [0.4, 0.0, 0.2])
 FAR_TCP = make_T(top_down_R(np.pi), [0.4, 0.3, 0.2])
@@ -281,7 +282,7 @@ def test_the_wrist_turns_to_the_reachable_half_turn_through_neutral():
 def test_object_centring_measures_the_body_not_the_grasp_picked():
     """Grasps along a 10 cm body moving +x at 0.1 m/s; each frame returns a different subset,
     the nearest one to the last target sits where the body was. The centre moves with it."""
-    cfg = ControllerConfig(approach_cone=0.0)
+    cfg = ControllerConfig(approach_cone=0.0, track_from_ready_m=None)
     c = make_ctrl(cfg)
     rng = np.random.default_rng(0)
     for k in range(8):
@@ -409,3 +410,18 @@ def test_a_segment_cut_by_the_edge_of_view_is_centred_from_its_seen_end():
     c.on_perception(PerceptionResult(r.grasps, r.features, r.stamp_ns, r.base_T_cam,
                                      objects=far_half[None]), 0.3, FAR_TCP)
     assert fed[-1] == pytest.approx([0.53, 0.0, -0.2])
+
+
+def test_a_new_track_waits_for_a_frame_from_the_ready_pose():
+    """After an attempt the TCP is low, its camera sees its own fingers: no track starts from
+    there, nor from a frame captured before the TCP got back to the ready pose."""
+    c = make_ctrl(PAPER.model_copy(update={"track_from_ready_m": 0.03}))
+    low = make_T(top_down_R(np.pi), [0.5, 0.0, -0.15])
+    c.step(0.0, low, 0.085)
+    c.on_perception(result([[0.5, 0.0, -0.2]], 0.0), 0.1, low)
+    assert c.state is State.READY
+    c.step(0.5, READY_TCP, 0.085)                  # back at the ready pose at 0.5 s
+    c.on_perception(result([[0.5, 0.0, -0.2]], 0.4), 0.6, READY_TCP)
+    assert c.state is State.READY                  # captured at 0.4 s, still on the way up
+    c.on_perception(result([[0.5, 0.0, -0.2]], 0.5), 0.7, READY_TCP)
+    assert c.state is State.TRACKING
