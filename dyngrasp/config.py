@@ -294,9 +294,10 @@ class ControllerConfig(_Section):
         "nearest: distance a half turn of orientation counts as (0: position alone)."))
     association: AssociationTrackerConfig = AssociationTrackerConfig()
     track_from_ready_m: float | None = Field(0.03, gt=0, le=1, description=(
-        "A new track starts only on a frame captured once the TCP is this near the ready "
-        "(observation) pose: from lower, after an attempt, the wrist camera sees its own closed "
-        "fingers and objects too near to see whole. None: on any frame (the paper's)."))
+        "After an attempt, a new track starts only on a frame captured once the TCP is back "
+        "this near the ready (observation) pose: from lower, the wrist camera sees its own "
+        "closed fingers and objects too near to see whole (a lost track starts anew at once). "
+        "None: on any frame (the paper's)."))
     lost_after_s: float = Field(0.3, ge=0, le=2, description=(
         "A target unseen this long is lost (paper: 0, at once); meanwhile the prediction coasts."))
     empty_grasp_width_m: float = Field(0.004, ge=0, description="Closed narrower: nothing held.")

@@ -140,9 +140,10 @@ class DynamicGraspController:
     def _go_ready(self, now_s: float, reason: str) -> None:
         if self.state is State.TRACKING:
             self._emit("lost", now_s, reason=reason)
+        else:   # after an attempt: look again from the ready pose
+            self._ready_since_s = None
         self._reset_track()
         self._enter(State.READY, now_s)
-        self._ready_since_s = None
         self.goal = MotionGoal(self.base_T_ready.copy(), np.zeros(6))
 
     def abort(self, now_s: float, reason: str) -> None:

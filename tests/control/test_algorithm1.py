@@ -425,3 +425,7 @@ def test_a_new_track_waits_for_a_frame_from_the_ready_pose():
     assert c.state is State.READY                  # captured at 0.4 s, still on the way up
     c.on_perception(result([[0.5, 0.0, -0.2]], 0.5), 0.7, READY_TCP)
     assert c.state is State.TRACKING
+    c.on_perception(empty(1.5), 1.5, low)          # lost while hovering: no trip back up
+    assert c.state is State.READY
+    c.on_perception(result([[0.5, 0.0, -0.2]], 1.6), 1.6, low)
+    assert c.state is State.TRACKING
