@@ -108,7 +108,8 @@ class DynamicGraspController:
         self._state_since = 0.0
         self._closing = self._releasing = False
         self._close_started_s = self._release_started_s = 0.0
-        self._ready_since_s: float | None = None   # when the TCP got back to the ready pose
+        # When the TCP got back to the ready pose after an attempt (None: not yet).
+        self._ready_since_s: float | None = -np.inf
 
     # --- bookkeeping --------------------------------------------------------------------------
 

@@ -63,9 +63,7 @@ def _cell_for(cfg: CellConfig, tracker: str) -> CellConfig:
     cell = with_overrides(cfg, perception="learned", tracker=name)
     gate = tracker == "association+gating"
     assoc = cell.controller.association.model_copy(update={"gate": gate})
-    # The camera follows the sequence, not the servo: no ready pose to wait for.
-    return cell.model_copy(update={"controller": cell.controller.model_copy(
-        update={"association": assoc, "track_from_ready_m": None})})
+    return cell.model_copy(update={"controller": cell.controller.model_copy(update={"association": assoc})})
 
 
 class _Scorer:

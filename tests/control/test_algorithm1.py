@@ -414,18 +414,23 @@ def test_a_segment_cut_by_the_edge_of_view_is_centred_from_its_seen_end():
 
 def test_a_new_track_waits_for_a_frame_from_the_ready_pose():
     """After an attempt the TCP is low, its camera sees its own fingers: no track starts from
-    there, nor from a frame captured before the TCP got back to the ready pose."""
+    there, nor from a frame captured before the TCP got back to the ready pose. A fresh
+    controller, or one whose track was lost while hovering, looks at once."""
     c = make_ctrl(PAPER.model_copy(update={"track_from_ready_m": 0.03}))
-    low = make_T(top_down_R(np.pi), [0.5, 0.0, -0.15])
-    c.step(0.0, low, 0.085)
-    c.on_perception(result([[0.5, 0.0, -0.2]], 0.0), 0.1, low)
+    g = [0.5, 0.0, -0.2]
+    low = base_T_tcp_from_grasp(top_down_grasp(np.array(g)), DEPTH)
+    c.on_perception(result([g], 0.0), 0.0, low)
+    assert c.state is State.GRASPING                # line 18 at once: the TCP is there
+    c.abort(0.05, "missed")
+    c.step(0.1, low, 0.085)
+    c.on_perception(result([g], 0.1), 0.15, low)
     assert c.state is State.READY
-    c.step(0.5, READY_TCP, 0.085)                  # back at the ready pose at 0.5 s
-    c.on_perception(result([[0.5, 0.0, -0.2]], 0.4), 0.6, READY_TCP)
-    assert c.state is State.READY                  # captured at 0.4 s, still on the way up
-    c.on_perception(result([[0.5, 0.0, -0.2]], 0.5), 0.7, READY_TCP)
+    c.step(0.5, READY_TCP, 0.085)                   # back at the ready pose at 0.5 s
+    c.on_perception(result([g], 0.4), 0.6, READY_TCP)
+    assert c.state is State.READY                   # captured at 0.4 s, still on the way up
+    c.on_perception(result([g], 0.5), 0.7, FAR_TCP)
     assert c.state is State.TRACKING
-    c.on_perception(empty(1.5), 1.5, low)          # lost while hovering: no trip back up
+    c.on_perception(empty(1.5), 1.5, FAR_TCP)       # lost while hovering: no trip back up
     assert c.state is State.READY
-    c.on_perception(result([[0.5, 0.0, -0.2]], 1.6), 1.6, low)
+    c.on_perception(result([g], 1.6), 1.6, FAR_TCP)
     assert c.state is State.TRACKING
