@@ -204,7 +204,8 @@ class KalmanConfig(_Section):
     motion: Literal["free", "along_axis"] = Field("free", description=(
         "How a prediction extrapolates: free, the filter's velocity as it is; along_axis, its "
         "horizontal part along the tracked yaw axis, on the arc the yaw rate turns that axis "
-        "through (a fish swims along its body: its sideways speed is ~0)."))
+        "through (a fish swims along its body: its sideways speed is ~0; the ca model's "
+        "acceleration then counts in height only)."))
     accel_noise: float = Field(1.5, gt=0, description="Process noise (m/s^2 for cv, m/s^3 for ca).")
     z_accel_noise: float = Field(0.3, gt=0, description=(
         "Process noise on height: fish keep their depth, a grasp's height jitters with the view."))
