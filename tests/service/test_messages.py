@@ -28,7 +28,7 @@ def test_round_trips_keep_every_array():
             np.testing.assert_array_equal(getattr(out, name), getattr(body, name))
         if isinstance(body, Grasps):   # (0, 10) objects: none measured
             assert (out.objects_or_none is None) == (len(body.grasps) == 0)
-    assert RgbdFrame.encoding() == "application/octet-stream;dyngrasp.RgbdFrame/v2"
+    assert RgbdFrame.encoding() == "application/octet-stream;dyngrasp.RgbdFrame/v3"
 
 
 @pytest.mark.parametrize("corrupt,msg", [
