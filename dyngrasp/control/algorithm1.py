@@ -21,7 +21,7 @@ from dyngrasp.control.safety import WorkspaceBox
 from dyngrasp.control.trackers import Tracker
 from dyngrasp.geometry import make_T, rot_z, rotation_angle, tool_yaw, top_down_R, wrap_angle
 from dyngrasp.perception.base import PerceptionResult
-from dyngrasp.perception.objects import AXIS, CUT, EXTENT, OBJECT_DIM
+from dyngrasp.perception.object_row import AXIS, CUT, EXTENT, OBJECT_DIM
 from robots.gripper import base_T_tcp_from_grasp
 
 
@@ -307,9 +307,10 @@ class DynamicGraspController:
                 and np.isfinite(objects[idx, :3]).all() \
                 and np.hypot(*(objects[idx, :2] - g[:2])) <= self.cfg.object_radius_m:
             segment = objects[idx]
-            if np.hypot(*segment[3:5]) > 0.5:   # elongated and not standing on end
+            axis = segment[AXIS]
+            if np.hypot(*axis[:2]) > 0.5:   # elongated and not standing on end
                 centre = self._seen_centre(segment)
-                return np.array([*centre[:2], g[2]]), float(np.arctan2(segment[4], segment[3]))
+                return np.array([*centre[:2], g[2]]), float(np.arctan2(axis[1], axis[0]))
         own = object_grasps(grasps.translations, idx, self.cfg.object_link_m,
                             self.cfg.object_radius_m)
         if segment is not None:   # a round segment: its centre, the grasps' yaw
@@ -320,8 +321,8 @@ class DynamicGraspController:
 
     def _seen_centre(self, segment: np.ndarray) -> np.ndarray:
         """An elongated segment's centre (base frame): its centroid, or, with one end cut by the
-        edge of view, half the object's length (median of this track's uncut views) back from
-        the end that is seen."""
+        edge of view, half the object's length (median of this track's uncut views, which this
+        records) back from the end that is seen."""
         centre = segment[:3]
         if not self.cfg.object_seen_end or len(segment) < OBJECT_DIM:
             return centre
@@ -376,7 +377,7 @@ class DynamicGraspController:
         self._tcp_now = base_T_tcp_now.copy()
         due = now_s - self._last_check_s >= cfg.trigger_check_period_s
         if self.state is State.READY and self._ready_since_s is None and \
-                self.cfg.track_from_ready_m is not None and \
+                cfg.track_from_ready_m is not None and \
                 np.linalg.norm(base_T_tcp_now[:3, 3] - self.base_T_ready[:3, 3]) < cfg.track_from_ready_m:
             self._ready_since_s = now_s
         if self.state is State.TRACKING and not self._coasting and due:

@@ -14,11 +14,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-# Per grasp: its segment's centre xyz, its unit long axis (zeros: not elongated), the
-# segment's reach back and forward along that axis from the centre (m, <= 0 and >= 0), and
-# whether each of those ends is cut by the edge of view (1.0) or seen (0.0).
-OBJECT_DIM = 10
-AXIS, EXTENT, CUT = slice(3, 6), slice(6, 8), slice(8, 10)
+from dyngrasp.perception.object_row import AXIS, CUT, EXTENT, OBJECT_DIM
 
 
 def cluster(points: np.ndarray, tree: cKDTree, radius_m: float) -> np.ndarray:

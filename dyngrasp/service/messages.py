@@ -17,7 +17,7 @@ from typing import ClassVar
 import numpy as np
 
 from dyngrasp.exceptions import MessageError
-from dyngrasp.perception.objects import OBJECT_DIM
+from dyngrasp.perception.object_row import OBJECT_DIM
 
 MAGIC = b"DGRP"
 VERSION = 3   # 2: Grasps carries objects; 3: with their extent and cut ends
@@ -74,7 +74,7 @@ class Grasps(_Body):
     (N, C) f32; base_T_cam (4, 4) f64 of the source frame; timing [compute_ms] f64; objects
     (N, 10) f64, per grasp its object's centre, unit long axis (camera frame; zeros: not
     elongated), extent back and forward along the axis and cut flags of those two ends
-    (`dyngrasp.perception.objects`), or (0, 10) when the perception measures no objects."""
+    (`dyngrasp.perception.object_row`), or (0, 10) when the perception measures no objects."""
 
     grasps: np.ndarray
     features: np.ndarray

@@ -18,7 +18,7 @@ from dyngrasp.config import CellConfig
 from dyngrasp.exceptions import MessageError
 from dyngrasp.perception.factory import make_perception
 from dyngrasp.perception.frame import RGBDFrame
-from dyngrasp.perception.objects import OBJECT_DIM
+from dyngrasp.perception.object_row import OBJECT_DIM
 from dyngrasp.service import messages as msg
 from dyngrasp.service.keys import CellKeys
 from dyngrasp.service.session import JSON, Inbox, from_json, to_json
