@@ -6,10 +6,9 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-import pinocchio as pin
 
 from dyngrasp.config import IKConfig
-from dyngrasp.control.kernels import damped_pinv, dls_step
+from dyngrasp.control.kernels import damped_pinv, ik_step, pose_error
 from dyngrasp.exceptions import IKError
 from robots.model import RobotModel
 
@@ -23,14 +22,6 @@ class IKResult:
     position_error_m: float
     rotation_error_rad: float
     iterations: int
-
-
-def pose_error(base_T_tcp: np.ndarray, base_T_target: np.ndarray) -> np.ndarray:
-    """6-vector (linear m; angular rad) that moves the TCP onto the target, in the base frame."""
-    err = np.empty(6)
-    err[:3] = base_T_target[:3, 3] - base_T_tcp[:3, 3]
-    err[3:] = pin.log3(base_T_target[:3, :3] @ base_T_tcp[:3, :3].T)
-    return err
 
 
 class Linearization(NamedTuple):
@@ -74,12 +65,13 @@ class DifferentialIK:
 
         posture_gain is the fraction of the posture error removed per step (config default).
         """
-        lin = self.linearize(q)
-        err = pose_error(lin.base_T_tcp, base_T_target)
-        gain = self.cfg.posture_gain if posture_gain is None else posture_gain
-        q_next = dls_step(q, lin.J_pinv, lin.N, err, self.posture, gain, self.cfg.max_step_rad,
-                          self.q_lo, self.q_hi)
-        return q_next, err, lin
+        cfg = self.cfg
+        base_T_tcp, J = self.robot.fk_and_jacobian(q)
+        q_next, err, J_pinv, N, cond = ik_step(
+            q, base_T_tcp, J, base_T_target, self.posture,
+            cfg.posture_gain if posture_gain is None else posture_gain, cfg.max_step_rad,
+            self.q_lo, self.q_hi, cfg.damping_min, cfg.damping_max, cfg.manipulability_threshold)
+        return q_next, err, Linearization(base_T_tcp, J, J_pinv, N, cond)
 
     def solve(self, base_T_target: np.ndarray, q0: np.ndarray,
               max_iterations: int | None = None) -> IKResult:

@@ -1,10 +1,12 @@
-"""Compiled arithmetic of the 1 kHz servo tick (IK linearization, DLS step, Cartesian chase,
+"""Compiled arithmetic of the servo tick (goal extrapolation, Cartesian reference, IK step,
 joint velocity reference).
 
 numba because each piece is a few dozen operations on 6- and 7-vectors: as numpy calls they
 cost a microsecond each in dispatch, which put the tick's p99 several times over its 100 us
-budget. Kinematics (Pinocchio), rotations (pin.log3/exp3) and the trajectory (Ruckig) stay in
-their libraries; these functions take and return plain arrays in the base frame.
+budget. Kinematics (Pinocchio) and the trajectory (Ruckig) stay in their libraries. The SO(3)
+exponential and logarithm are here too (tested against pin.exp3/log3): Pinocchio's own calls
+are fast, but the slicing and products around each call from Python cost more than the
+arithmetic. These functions take and return plain arrays in the base frame.
 """
 
 from __future__ import annotations
@@ -13,6 +15,78 @@ import math
 
 import numpy as np
 from numba import njit
+
+
+@njit(cache=True)
+def rotation_product(A, B, transpose_b=False):
+    """A[:3, :3] @ B[:3, :3] (or @ B[:3, :3].T) of two rotations or poses, as loops: BLAS is
+    slower than the 27 products on 3x3 blocks of 4x4 arrays."""
+    C = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            acc = 0.0
+            for k in range(3):
+                acc += A[i, k] * (B[j, k] if transpose_b else B[k, j])
+            C[i, j] = acc
+    return C
+
+
+@njit(cache=True)
+def so3_exp(w):
+    """Rotation matrix of the rotation vector w (rad): Rodrigues' formula."""
+    theta = math.sqrt(w @ w)
+    K = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+    if theta < 1e-8:
+        return np.eye(3) + K + 0.5 * (K @ K)
+    return (np.eye(3) + (math.sin(theta) / theta) * K
+            + ((1.0 - math.cos(theta)) / (theta * theta)) * (K @ K))
+
+
+@njit(cache=True)
+def so3_log(R):
+    """Rotation vector (rad, angle in [0, pi]) of the rotation matrix R."""
+    cos_theta = min(max(0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0), -1.0), 1.0)
+    theta = math.acos(cos_theta)
+    vee = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    if theta < 1e-6:
+        return vee  # sin(theta) ~ theta
+    if theta < math.pi - 1e-3:
+        return vee * (theta / math.sin(theta))
+    # Near pi the antisymmetric part vanishes: the axis comes from the symmetric part,
+    # n n^T = (sym(R) - cos(theta) I) / (1 - cos(theta)), its sign from the antisymmetric part.
+    nnT = (0.5 * (R + R.T) - cos_theta * np.eye(3)) / (1.0 - cos_theta)
+    k = np.argmax(np.diag(nnT))
+    n = nnT[:, k] / math.sqrt(max(nnT[k, k], 1e-300))
+    if n @ vee < 0.0:
+        n = -n
+    return n * theta
+
+
+@njit(cache=True)
+def pose_error(base_T_tcp, base_T_target):
+    """6-vector (linear m; angular rad) that moves the TCP onto the target, in the base frame."""
+    err = np.empty(6)
+    err[:3] = base_T_target[:3, 3] - base_T_tcp[:3, 3]
+    err[3:] = so3_log(rotation_product(base_T_target, base_T_tcp, True))
+    return err
+
+
+@njit(cache=True)
+def extrapolated_goal(base_T_target, twist, age, box_lo, box_hi):
+    """The target moved on by its twist (base frame) for age s and clamped into the workspace
+    box: (base_T_goal, goal linear velocity (zero when clamped), clamped)."""
+    goal = base_T_target.copy()
+    if age > 0.0:
+        goal[:3, 3] += twist[:3] * age
+        goal[:3, :3] = rotation_product(so3_exp(twist[3:] * age), goal)
+    clamped = False
+    for i in range(3):
+        p = min(max(goal[i, 3], box_lo[i]), box_hi[i])
+        if p != goal[i, 3]:
+            clamped = True
+            goal[i, 3] = p
+    velocity = np.zeros(3) if clamped else twist[:3].copy()
+    return goal, velocity, clamped
 
 
 @njit(cache=True)
@@ -52,6 +126,17 @@ def dls_step(q, J_pinv, N, err, posture, posture_gain, max_step, q_lo, q_hi):
 
 
 @njit(cache=True)
+def ik_step(q, base_T_tcp, J, base_T_target, posture, posture_gain, max_step, q_lo, q_hi,
+            damping_min, damping_max, manipulability_threshold):
+    """One DLS step from q, whose TCP pose and Jacobian are given:
+    (q_next, pose error before the step, J_pinv, nullspace projector, condition number)."""
+    J_pinv, N, cond = damped_pinv(J, damping_min, damping_max, manipulability_threshold)
+    err = pose_error(base_T_tcp, base_T_target)
+    q_next = dls_step(q, J_pinv, N, err, posture, posture_gain, max_step, q_lo, q_hi)
+    return q_next, err, J_pinv, N, cond
+
+
+@njit(cache=True)
 def chase(T, v, goal_T, goal_v, dt, v_max, a_max, gain):
     """One tick of an acceleration-limited chase of a moving point: moves the translation of
     the 4x4 pose T and the velocity v (m, m/s) in place toward goal_T's translation moving at
@@ -72,6 +157,24 @@ def chase(T, v, goal_T, goal_v, dt, v_max, a_max, gain):
     v += dv
     T[:3, 3] += v * dt
     return dv / dt
+
+
+@njit(cache=True)
+def reference_step(T, v, goal_T, goal_v, dt, v_max, a_max, w_max, gain):
+    """One tick of the Cartesian reference, in place on the pose T and linear velocity v:
+    the translation chases goal_T's (see chase), the rotation takes a geodesic step toward
+    goal_T's of at most w_max dt. Returns (linear acceleration used, the reference's twist (v, w))."""
+    a = chase(T, v, goal_T, goal_v, dt, v_max, a_max, gain)
+    dr = so3_log(rotation_product(goal_T, T, True))
+    ang = math.sqrt(dr @ dr)
+    step = w_max * dt
+    if ang > step:
+        dr *= step / ang
+    T[:3, :3] = rotation_product(so3_exp(dr), T)
+    twist = np.empty(6)
+    twist[:3] = v
+    twist[3:] = dr / dt
+    return a, twist
 
 
 @njit(cache=True)

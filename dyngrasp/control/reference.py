@@ -3,12 +3,9 @@ with bounded speed and acceleration, so that the joint loop can follow it closel
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
-import pinocchio as pin
 
-from dyngrasp.control.kernels import chase
+from dyngrasp.control.kernels import reference_step
 
 
 class CartesianReference:
@@ -28,24 +25,12 @@ class CartesianReference:
         """Start at rest at a pose."""
         self.T = np.array(base_T_tcp, dtype=float)
         self.v = np.zeros(3)
-        self.w = np.zeros(3)
         self.a = np.zeros(3)
+        self.twist = np.zeros(6)   # (v, w) of the last step (m/s, rad/s), base frame
 
     def step(self, base_T_goal: np.ndarray, goal_velocity: np.ndarray) -> None:
         """Advance one tick toward the goal pose moving at goal_velocity (m/s, base frame)."""
-        dt = self.dt_s
-        self.a = chase(self.T, self.v, base_T_goal, goal_velocity, dt, self.v_max, self.a_max,
-                       self.gain)
+        self.a, self.twist = reference_step(self.T, self.v, base_T_goal, goal_velocity,
+                                            self.dt_s, self.v_max, self.a_max, self.w_max,
+                                            self.gain)
 
-        dr = pin.log3(base_T_goal[:3, :3] @ self.T[:3, :3].T)
-        ang = math.sqrt(float(dr @ dr))
-        step = self.w_max * dt
-        if ang > step:
-            dr *= step / ang
-        self.w = dr / dt
-        self.T[:3, :3] = pin.exp3(dr) @ self.T[:3, :3]
-
-    @property
-    def twist(self) -> np.ndarray:
-        """(v, w) of the reference (m/s, rad/s), base frame."""
-        return np.concatenate([self.v, self.w])

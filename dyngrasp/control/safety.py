@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from enum import IntEnum
 
 import numpy as np
@@ -34,7 +35,7 @@ def singularity_scale(cond: float, cond_prev: float, cfg: ServoConfig) -> tuple[
     leaving = cond < cond_prev
     factor = cfg.leaving_singularity_factor if leaving else 1.0
     lo, hi = cfg.singularity_slowdown_cond * factor, cfg.singularity_halt_cond * factor
-    if not np.isfinite(cond) or cond >= hi:
+    if not math.isfinite(cond) or cond >= hi:
         return 0.0, ServoStatus.HALT_FOR_SINGULARITY
     if cond <= lo:
         return 1.0, ServoStatus.NO_WARNING

@@ -6,13 +6,13 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 from ruckig import (ControlInterface, InputParameter, OutputParameter, Result, Ruckig, RuckigError,
                     Synchronization)
 
 from dyngrasp.config import IKConfig, ServoConfig
 from dyngrasp.control.ik import DifferentialIK
-from dyngrasp.control.kernels import scale_uniformly, velocity_reference, within_limits
+from dyngrasp.control.kernels import (extrapolated_goal, scale_uniformly, velocity_reference,
+                                      within_limits)
 from dyngrasp.control.reference import CartesianReference
 from dyngrasp.control.safety import ServoStatus, WorkspaceBox, singularity_scale
 from dyngrasp.exceptions import InvalidTargetError
@@ -126,17 +126,9 @@ class Servo:
         if age > self.cfg.stale_timeout_s:
             return self._decelerate(ServoStatus.STALE_TARGET)
 
-        status = ServoStatus.NO_WARNING
-        base_T_goal = tgt.base_T_tcp.copy()
-        if age > 0.0:
-            base_T_goal[:3, 3] += tgt.twist[:3] * age
-            base_T_goal[:3, :3] = pin.exp3(tgt.twist[3:] * age) @ base_T_goal[:3, :3]
-        base_T_goal[:3, 3], clamped = self.workspace.clamp(base_T_goal[:3, 3])
-        if clamped.any():
-            status = ServoStatus.WORKSPACE_CLAMP
-            goal_velocity = np.zeros(3)
-        else:
-            goal_velocity = tgt.twist[:3]
+        base_T_goal, goal_velocity, clamped = extrapolated_goal(
+            tgt.base_T_tcp, tgt.twist, age, self.workspace.lo, self.workspace.hi)
+        status = ServoStatus.WORKSPACE_CLAMP if clamped else ServoStatus.NO_WARNING
         ref = self.reference
         ref.step(base_T_goal, goal_velocity)
         twist = ref.twist
@@ -229,10 +221,14 @@ class Servo:
         # Ruckig's own output can be handed back to it as the next input without conversions.
         self._state_is_ruckigs = from_ruckig
         if not within_limits(q, qd, qdd, robot.q_min, robot.q_max, robot.v_max, self.a_max):
-            self._state_is_ruckigs = False
+            self._state_is_ruckigs = from_ruckig = False
             self.limit_violations += 1
             q = np.clip(q, robot.q_min, robot.q_max)
             qd = np.clip(qd, -robot.v_max, robot.v_max)
             qdd = np.clip(qdd, -self.a_max, self.a_max)
+        if not from_ruckig:   # Ruckig's arrays are fresh; the others may be the servo's own
+            q, qd, qdd = q.copy(), qd.copy(), qdd.copy()
+        for a in (q, qd, qdd):   # shared by the command and the servo's state
+            a.flags.writeable = False
         self.q, self.qd, self.qdd = q, qd, qdd
-        return JointCommand(q.copy(), qd.copy(), qdd.copy(), status)
+        return JointCommand(q, qd, qdd, status)

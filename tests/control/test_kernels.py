@@ -1,8 +1,9 @@
 import math
 
 import numpy as np
+import pinocchio as pin
 
-from dyngrasp.control.kernels import damped_pinv
+from dyngrasp.control.kernels import damped_pinv, extrapolated_goal, pose_error, so3_exp, so3_log
 
 
 def test_damped_pinv_matches_the_textbook_formula(rng):
@@ -24,3 +25,50 @@ def test_a_rank_deficient_jacobian_has_infinite_condition():
     J[:5, :5] = np.eye(5)
     J_pinv, _, cond = damped_pinv(J, 1e-4, 0.02, 0.01)
     assert math.isinf(cond) and np.isfinite(J_pinv).all()
+
+
+def _random_rotation_vectors(rng):
+    axes = rng.normal(size=(200, 3))
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    angles = np.concatenate([rng.uniform(0, np.pi, 150), [0.0, 1e-9, 1e-7, 1e-5, 1e-3],
+                             np.pi - np.array([0.0, 1e-9, 1e-7, 1e-5, 1e-4, 1e-3, 2e-3]),
+                             rng.uniform(np.pi - 1e-2, np.pi, 38)])
+    return axes * angles[:, None]
+
+
+def test_so3_exp_and_log_match_pinocchio(rng):
+    for w in _random_rotation_vectors(rng):
+        R = so3_exp(w)
+        np.testing.assert_allclose(R, pin.exp3(w), atol=1e-12)
+        np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-12)
+        w_back = so3_log(R)
+        # At pi the axis sign is arbitrary: compare the rotations, and the vectors elsewhere.
+        np.testing.assert_allclose(so3_exp(w_back), R, atol=1e-9)
+        if np.linalg.norm(w) < np.pi - 1e-6:
+            np.testing.assert_allclose(w_back, pin.log3(R), atol=1e-9)
+
+
+def test_pose_error_is_zero_on_target_and_points_at_it(rng):
+    T = np.eye(4)
+    T[:3, :3] = so3_exp(np.array([0.1, -0.2, 0.3]))
+    T[:3, 3] = [0.4, 0.0, 0.1]
+    np.testing.assert_allclose(pose_error(T, T), np.zeros(6), atol=1e-12)
+    target = T.copy()
+    target[:3, 3] += [0.01, 0.0, -0.02]
+    target[:3, :3] = so3_exp(np.array([0.0, 0.0, 0.05])) @ T[:3, :3]
+    np.testing.assert_allclose(pose_error(T, target), [0.01, 0.0, -0.02, 0.0, 0.0, 0.05],
+                               atol=1e-12)
+
+
+def test_extrapolated_goal_moves_with_the_twist_and_clamps_into_the_box():
+    T = np.eye(4)
+    T[:3, 3] = [0.4, 0.0, 0.1]
+    twist = np.array([0.1, 0.0, 0.0, 0.0, 0.0, 0.5])
+    lo, hi = np.array([0.0, -0.3, 0.0]), np.array([0.5, 0.3, 0.3])
+    goal, v, clamped = extrapolated_goal(T, twist, 0.2, lo, hi)
+    np.testing.assert_allclose(goal[:3, 3], [0.42, 0.0, 0.1])
+    np.testing.assert_allclose(goal[:3, :3], pin.exp3(np.array([0.0, 0.0, 0.1])), atol=1e-12)
+    np.testing.assert_allclose(v, [0.1, 0.0, 0.0])
+    assert not clamped and T[0, 3] == 0.4   # the target itself is left alone
+    goal, v, clamped = extrapolated_goal(T, twist, 2.0, lo, hi)
+    assert clamped and goal[0, 3] == 0.5 and not v.any()
