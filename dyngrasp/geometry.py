@@ -6,9 +6,6 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 
-_EYE3 = np.eye(3)
-
-
 def make_T(R: np.ndarray | None = None, t: np.ndarray | None = None) -> np.ndarray:
     """Homogeneous 4x4 transform from a rotation matrix and a translation (m)."""
     T = np.eye(4)
@@ -85,19 +82,6 @@ def top_down_R(yaw_rad: float) -> np.ndarray:
 def tool_yaw(R: np.ndarray) -> float:
     """Yaw (rad) about world z of a tool's x axis; the angle top_down_R inverts."""
     return float(np.arctan2(R[1, 0], R[0, 0]))
-
-
-def is_finite_T(T: np.ndarray) -> bool:
-    """True for a finite 4x4 matrix with an orthonormal rotation (tolerance 1e-6)."""
-    T = np.asarray(T)
-    if T.shape != (4, 4) or not np.isfinite(T).all():
-        return False
-    R = T[:3, :3]
-    if np.abs(R.T @ R - _EYE3).max() >= 1e-6:
-        return False
-    # Orthonormal: the determinant is +-1; scalar arithmetic, as this runs on every servo target.
-    a, b, c, d, e, f, g, h, i = R.ravel().tolist()
-    return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g) > 0.0
 
 
 def grasp_rotations(approaches: np.ndarray, angles: int) -> np.ndarray:

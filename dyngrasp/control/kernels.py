@@ -63,6 +63,27 @@ def so3_log(R):
 
 
 @njit(cache=True)
+def is_valid_target(T, twist):
+    """True for a finite 4x4 T whose rotation is orthonormal with determinant +1 (tolerance
+    1e-6) and a finite twist."""
+    for i in range(4):
+        for j in range(4):
+            if not math.isfinite(T[i, j]):
+                return False
+    for i in range(twist.size):
+        if not math.isfinite(twist[i]):
+            return False
+    RtR = rotation_product(T, T, True)
+    for i in range(3):
+        for j in range(3):
+            if abs(RtR[i, j] - (1.0 if i == j else 0.0)) >= 1e-6:
+                return False
+    return (T[0, 0] * (T[1, 1] * T[2, 2] - T[1, 2] * T[2, 1])
+            - T[0, 1] * (T[1, 0] * T[2, 2] - T[1, 2] * T[2, 0])
+            + T[0, 2] * (T[1, 0] * T[2, 1] - T[1, 1] * T[2, 0])) > 0.0
+
+
+@njit(cache=True)
 def pose_error(base_T_tcp, base_T_target):
     """6-vector (linear m; angular rad) that moves the TCP onto the target, in the base frame."""
     err = np.empty(6)

@@ -11,12 +11,11 @@ from ruckig import (ControlInterface, InputParameter, OutputParameter, Result, R
 
 from dyngrasp.config import IKConfig, ServoConfig
 from dyngrasp.control.ik import DifferentialIK
-from dyngrasp.control.kernels import (extrapolated_goal, scale_uniformly, velocity_reference,
-                                      within_limits)
+from dyngrasp.control.kernels import (extrapolated_goal, is_valid_target, scale_uniformly,
+                                      velocity_reference, within_limits)
 from dyngrasp.control.reference import CartesianReference
 from dyngrasp.control.safety import ServoStatus, WorkspaceBox, singularity_scale
 from dyngrasp.exceptions import InvalidTargetError
-from dyngrasp.geometry import is_finite_T
 from robots.model import RobotModel
 
 
@@ -99,8 +98,8 @@ class Servo:
         """Servo toward a TCP pose (base frame). A non-finite target is refused and the arm holds."""
         base_T_tcp = np.asarray(base_T_tcp, dtype=float)
         twist = self._zeros[:6].copy() if twist is None else np.asarray(twist, dtype=float)
-        if (not is_finite_T(base_T_tcp) or twist.shape != (6,) or not np.isfinite(twist).all()
-                or not np.isfinite(stamp_s)):
+        if (base_T_tcp.shape != (4, 4) or twist.shape != (6,) or not math.isfinite(stamp_s)
+                or not is_valid_target(base_T_tcp, twist)):
             self._target = None
             raise InvalidTargetError(
                 "servo target refused: base_T_tcp must be a finite rigid 4x4 transform and the "

@@ -5,7 +5,8 @@ and plays the robot itself:
 - transport overhead: wrist frame published -> its grasps received, minus the compute time the
   perception node reports (encode, decode, two hops);
 - command latency: the controller's publish -> the robot's receipt, one way, from the
-  monotonic publish time the controller attaches (same host);
+  monotonic publish time the controller attaches (same host); the round trip, state sent ->
+  its command received;
 - servo deadline misses: robot states at 500 Hz; a miss is a state whose command has not come
   back before the next state is due. Then again under a flood of 1,000 garbage messages/s on
   the command key (and the state key, the controller's own input);
@@ -101,6 +102,12 @@ class _Robot:
         time.sleep(0.05)
         return seq, t
 
+    def round_trips_us(self, seqs: range) -> np.ndarray:
+        """State sent -> its command received (us), for the answered states among seqs."""
+        with self._lock:
+            return np.array([(self.answered[s] - self.sent[s]) * 1e6 for s in seqs
+                             if s in self.answered and s in self.sent])
+
     def misses(self, seqs: range) -> float:
         period = 1.0 / self.cfg.servo.rate_hz
         with self._lock:
@@ -164,6 +171,7 @@ def run(cfg: CellConfig, duration_s: float = 10.0, frames: int = 30, flood_hz: f
         seq, t = robot.play(duration_s, seq, t)
         calm = range(calm_from, seq)
         calm_servo = json.loads(robot.last_status).get("servo", {})
+        round_trip = robot.round_trips_us(calm)
         latency = list(robot.latency_us)
         status_hz = _rate(robot.status_times, duration_s)
         progress(f"bench service: again under {flood_hz:.0f} garbage messages/s")
@@ -188,6 +196,8 @@ def run(cfg: CellConfig, duration_s: float = 10.0, frames: int = 30, flood_hz: f
             "command_latency_us_p50": float(np.percentile(latency, 50)),
             "command_latency_us_p99": float(np.percentile(latency, 99)),
             "status_rate_hz": status_hz,
+            "round_trip_us_p50": float(np.percentile(round_trip, 50)),
+            "round_trip_us_p99": float(np.percentile(round_trip, 99)),
             "servo_deadline_miss_rate": robot.misses(calm),
             "servo_deadline_miss_rate_flood": robot.misses(range(flood_from, seq)),
             "controller_tick_us_p50": calm_servo.get("tick_us_p50"),

@@ -177,7 +177,7 @@ class ControlNode:
         # The servo advances one period per tick: when samples were skipped, tick it through the
         # robot time that passed (at most MAX_CATCH_UP periods), or the arm falls behind its plan.
         periods = 1 if self._last_seq is None else \
-            int(np.clip(round((t - self._last_t) / self.servo.dt_s), 1, MAX_CATCH_UP))
+            min(max(round((t - self._last_t) / self.servo.dt_s), 1), MAX_CATCH_UP)
         self._last_seq, self._last_t, self._last_q = header.seq, t, state.q
         base_T_tcp = self.robot.base_T_tcp(state.q)
         ctrl = self.ctrl

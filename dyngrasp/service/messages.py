@@ -129,13 +129,69 @@ def _check(cls: type[_Body], name: str, arr: np.ndarray, dtype: str, shape: tupl
         raise MessageError(f"{cls.__name__}.{name}: contains NaN or inf")
 
 
+class _FixedLayout:
+    """The bytes after the frame id of a type whose arrays all have fixed shapes (robot state,
+    joint command): the same every time but for the array data, so encoding and decoding work
+    from offsets computed once instead of parsing each array's header (what a 500 Hz loop
+    wants). Anything that does not fit goes through the general path and its error messages."""
+
+    def __init__(self, cls: type[_Body]):
+        self.fields = []   # (name, wire dtype, shape, element count, offset after the frame id)
+        parts, off = [struct.pack("<B", len(cls.FIELDS))], 1
+        for name, dtype, shape in cls.FIELDS:
+            dt = _WIRE_DTYPES[dtype]
+            parts.append(struct.pack(f"<BB{len(shape)}I", _CODES[dt], len(shape), *shape))
+            off += 2 + 4 * len(shape)
+            self.fields.append((name, dt, shape, math.prod(shape), off))
+            off += math.prod(shape) * dt.itemsize
+        self.array_headers = parts   # to interleave with the data when encoding
+        self.size = off
+        self._skeleton = [(o - 2 - 4 * len(shape), part)
+                          for (_, _, shape, _, o), part in zip(self.fields, parts[1:])]
+
+    def encode(self, body: _Body, head: list[bytes]) -> bytes | None:
+        """The message's bytes, or None when an array is off (the general path says why)."""
+        parts = head + self.array_headers[:1]
+        for (name, dt, shape, _, _), arr_header in zip(self.fields, self.array_headers[1:]):
+            arr = getattr(body, name)
+            if not (isinstance(arr, np.ndarray) and arr.dtype == dt and arr.shape == shape
+                    and np.isfinite(arr).all()):
+                return None
+            parts.append(arr_header)
+            parts.append(arr.tobytes())
+        return b"".join(parts)
+
+    def decode(self, cls: type[_Body], data: bytes, start: int) -> _Body | None:
+        """The body from data[start:], or None when it is not laid out as expected."""
+        if len(data) - start != self.size or data[start] != len(self.fields):
+            return None
+        for off, arr_header in self._skeleton:
+            if data[start + off:start + off + len(arr_header)] != arr_header:
+                return None
+        arrays = {}
+        for name, dt, shape, count, off in self.fields:
+            arr = np.frombuffer(data, dt, count, start + off).reshape(shape)
+            if not np.isfinite(arr).all():
+                return None
+            arrays[name] = arr.copy()
+        return cls(**arrays)
+
+
+_FIXED = {b: _FixedLayout(b) for b in BODIES.values() if all(-1 not in sh for _, _, sh in b.FIELDS)}
+
+
 def encode(body: _Body, seq: int, stamp_ns: int, frame_id: str = "") -> bytes:
     """Bytes of one message; the arrays are validated and cast to their wire dtypes."""
     fid = frame_id.encode("utf-8")
     if len(fid) > 0xFFFF:
         raise MessageError("frame_id longer than 65535 bytes")
-    parts = [_HEADER.pack(MAGIC, VERSION, int(body.TYPE), seq, stamp_ns), struct.pack("<H", len(fid)),
-             fid, struct.pack("<B", len(body.FIELDS))]
+    head = [_HEADER.pack(MAGIC, VERSION, int(body.TYPE), seq, stamp_ns), struct.pack("<H", len(fid)), fid]
+    fixed = _FIXED.get(type(body))
+    if fixed is not None:
+        data = fixed.encode(body, head)
+        if data is not None:
+            return data
+    parts = head + [struct.pack("<B", len(body.FIELDS))]
     for name, dtype, shape in body.FIELDS:
         arr = np.ascontiguousarray(getattr(body, name), dtype=_WIRE_DTYPES[dtype])
         _check(type(body), name, arr, dtype, shape)
@@ -167,6 +223,11 @@ def decode(data: bytes) -> tuple[Header, _Body]:
     except UnicodeDecodeError as err:
         raise MessageError(f"frame_id is not utf-8: {err}") from None
     off += n_fid
+    fixed = _FIXED.get(cls)
+    if fixed is not None:
+        body = fixed.decode(cls, data, off)
+        if body is not None:
+            return Header(MessageType(mtype), seq, stamp_ns, frame_id), body
     (count,) = struct.unpack_from("<B", view, off)
     off += 1
     if count != len(cls.FIELDS):

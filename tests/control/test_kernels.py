@@ -3,7 +3,8 @@ import math
 import numpy as np
 import pinocchio as pin
 
-from dyngrasp.control.kernels import damped_pinv, extrapolated_goal, pose_error, so3_exp, so3_log
+from dyngrasp.control.kernels import (damped_pinv, extrapolated_goal, is_valid_target, pose_error,
+                                      so3_exp, so3_log)
 
 
 def test_damped_pinv_matches_the_textbook_formula(rng):
@@ -72,3 +73,19 @@ def test_extrapolated_goal_moves_with_the_twist_and_clamps_into_the_box():
     assert not clamped and T[0, 3] == 0.4   # the target itself is left alone
     goal, v, clamped = extrapolated_goal(T, twist, 2.0, lo, hi)
     assert clamped and goal[0, 3] == 0.5 and not v.any()
+
+
+def test_a_valid_target_is_finite_and_rigid():
+    T = np.eye(4)
+    T[:3, :3] = so3_exp(np.array([0.3, -0.1, 2.0]))
+    twist = np.zeros(6)
+    assert is_valid_target(T, twist)
+    mirrored = T.copy()
+    mirrored[:3, 0] *= -1.0          # orthonormal, determinant -1
+    scaled = T.copy()
+    scaled[:3, :3] *= 1.001
+    nan = T.copy()
+    nan[2, 3] = np.nan
+    for bad in (mirrored, scaled, nan):
+        assert not is_valid_target(bad, twist)
+    assert not is_valid_target(T, np.array([0.0, 0.0, np.inf, 0.0, 0.0, 0.0]))

@@ -90,3 +90,20 @@ def test_a_prechecked_inbox_counts_bad_headers_on_arrival_and_decodes_on_take():
     assert header.seq == 5 and body.q.shape == (7,)
     inbox(_sample(good[:-3]))                  # header fine, arrays truncated: caught on take
     assert inbox.take() is None and inbox.malformed == 3 and "truncated" in inbox.last_error
+
+
+def test_fixed_layout_fast_path_writes_and_reads_the_general_layout():
+    state = RobotState(np.arange(7.0), -np.arange(7.0), np.array([0.0625]))
+    fast = encode(state, 3, 4, "base")
+    # float32 arrays miss the fast path: the general path casts them, to the same bytes.
+    general = encode(RobotState(*(a.astype(np.float32) for a in (state.q, state.qd, state.gripper))),
+                     3, 4, "base")
+    assert fast == general
+    header, body = decode(fast)
+    assert header.seq == 3 and header.frame_id == "base"
+    np.testing.assert_array_equal(body.qd, state.qd)
+    # A shape off by one in the bytes leaves the fast path and is refused with a reason.
+    raw = bytearray(fast)
+    raw[len(raw) - 8 - 4] = 2   # gripper's shape (1,) -> (2,)
+    with pytest.raises(MessageError, match="truncated in RobotState.gripper"):
+        decode(bytes(raw))
