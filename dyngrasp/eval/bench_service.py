@@ -10,7 +10,9 @@ and plays the robot itself:
 - servo deadline misses: robot states at 500 Hz; a miss is a state whose command has not come
   back before the next state is due. Then again under a flood of 1,000 garbage messages/s on
   the command key (and the state key, the controller's own input);
-- the controller's status rate.
+- the controller's status rate;
+- first, the transport floor: the same robot loop against a bare echo process, the round trip
+  and deadline misses that Zenoh and the machine cost before any controller work.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import zenoh
 
 from dyngrasp.config import CellConfig
 from dyngrasp.eval.catch import with_overrides
@@ -49,6 +52,27 @@ def _flood(cfg_json: str, keys: list[str], rate_hz: float, stop_s: float) -> Non
         n += 1
         t_next += period
         time.sleep(max(0.0, t_next - time.monotonic()))
+    session.close()
+
+
+def _echo(cfg_json: str, stop_s: float) -> None:
+    """The transport floor: answers each robot state at once with its own bytes on the command
+    key (a spawned process, authenticated as the controller; no Python work between)."""
+    from dyngrasp.config import CellConfig
+
+    cfg = CellConfig.model_validate_json(cfg_json)
+    sys.setswitchinterval(cfg.service.gil_switch_interval_s)
+    keys = CellKeys(cfg.name, cfg.service.camera)
+    session = open_session(cfg.service, robot=cfg.name, user="control")
+    pub = session.declare_publisher(keys.robot_command, express=True, priority=zenoh.Priority.REAL_TIME)
+
+    def answer(sample) -> None:
+        pub.put(sample.payload.to_bytes(), attachment=struct.pack("<q", time.monotonic_ns()))
+
+    sub = session.declare_subscriber(keys.robot_state, answer)
+    while time.monotonic() < stop_s:
+        time.sleep(0.05)
+    sub.undeclare()
     session.close()
 
 
@@ -101,6 +125,11 @@ class _Robot:
             t += period
         time.sleep(0.05)
         return seq, t
+
+    def close(self) -> None:
+        for sub in self._subs:
+            sub.undeclare()
+        self._pub.undeclare()
 
     def round_trips_us(self, seqs: range) -> np.ndarray:
         """State sent -> its command received (us), for the answered states among seqs."""
@@ -158,6 +187,7 @@ def run(cfg: CellConfig, duration_s: float = 10.0, frames: int = 30, flood_hz: f
     path.write_text(cfg.model_dump_json())
     sys.setswitchinterval(cfg.service.gil_switch_interval_s)   # this process plays the robot
     session = open_session(cfg.service, listen=True, robot=cfg.name, user="robot")
+    floor = _transport_floor(cfg, session, min(duration_s, 5.0))
     nodes = [subprocess.Popen([sys.executable, "-m", "dyngrasp.cli", n, "--config", str(path)],
                               stdout=sys.stderr, stderr=sys.stderr) for n in ("control", "perceive")]
     try:
@@ -199,12 +229,39 @@ def run(cfg: CellConfig, duration_s: float = 10.0, frames: int = 30, flood_hz: f
             "round_trip_us_p50": float(np.percentile(round_trip, 50)),
             "round_trip_us_p99": float(np.percentile(round_trip, 99)),
             "servo_deadline_miss_rate": robot.misses(calm),
+            "echo_round_trip_us_p50": floor["p50"], "echo_round_trip_us_p99": floor["p99"],
+            "echo_deadline_miss_rate": floor["miss_rate"],
             "servo_deadline_miss_rate_flood": robot.misses(range(flood_from, seq)),
             "controller_tick_us_p50": calm_servo.get("tick_us_p50"),
             "controller_tick_us_p99": calm_servo.get("tick_us_p99"),
             "controller_tick_us_p99_flood": flood_servo.get("tick_us_p99"),
             "servo_rate_hz": cfg.servo.rate_hz, "flood_hz": flood_hz, "frames": len(overhead),
             "duration_s": duration_s, "seed": seed}
+
+
+def _transport_floor(cfg: CellConfig, session, duration_s: float) -> dict:
+    """The same robot loop against an echo in place of the controller: what Zenoh and two
+    Python processes on this machine cost a 500 Hz round trip before any controller work."""
+    progress(f"bench service: transport floor, {duration_s:.0f} s of states against an echo")
+    echo = mp.get_context("spawn").Process(target=_echo, args=(cfg.model_dump_json(),
+                                                               time.monotonic() + duration_s + 30.0))
+    echo.start()
+    robot = _Robot(cfg, session)
+    try:
+        deadline = time.monotonic() + 30.0   # the echo's imports and session
+        seq, t = 0, 1.0
+        while not robot.answered and time.monotonic() < deadline:
+            seq, t = robot.play(0.2, seq, t)
+        start = seq
+        seq, t = robot.play(duration_s, seq, t)
+        rt = robot.round_trips_us(range(start, seq))
+        return {"p50": float(np.percentile(rt, 50)) if len(rt) else None,
+                "p99": float(np.percentile(rt, 99)) if len(rt) else None,
+                "miss_rate": robot.misses(range(start, seq))}
+    finally:
+        robot.close()
+        echo.terminate()
+        echo.join(timeout=10)
 
 
 def _rate(times: list[float], duration_s: float) -> float:
