@@ -245,6 +245,11 @@ class ControllerConfig(_Section):
         "(a cone over the target): a wrist camera keeps the target in view until the TCP is "
         "over it. 0: the paper's."))
     approach_cone_max_m: float = Field(0.25, ge=0, le=1, description="Most the cone raises it.")
+    grasp_top_down: bool = Field(True, description=(
+        "Execute each grasp straight down at its closing direction's yaw (the grasp point "
+        "kept): the pre-grasp is top-down, and turning to a tilted grasp during the short "
+        "descent moves the wrist faster than the arm follows (the TCP lagged its reference "
+        "by 2-3 cm and a finger landed on the fish). False: the paper's, the detected tilt."))
     object_centre: bool = Field(True, description=(
         "Measure the tracked grasp at the centre of its object, not where it lies: a single "
         "grasp slides along a moving body from frame to frame. False: the paper's."))

@@ -57,6 +57,21 @@ def pregrasp_pose(base_T_tcp_grasp: np.ndarray, distance_m: float) -> np.ndarray
     return make_T(top_down_R(yaw), p)
 
 
+def level_grasp(base_T_grasp: np.ndarray) -> np.ndarray:
+    """The grasp turned to approach straight down (base -z), its closing axis levelled: same
+    grasp point, same yaw (graspnetAPI frame: x approach, y closing, z height)."""
+    closing = base_T_grasp[:3, 1].copy()
+    closing[2] = 0.0
+    norm = float(np.linalg.norm(closing))
+    if norm < 1e-6:   # closing straight up or down: no yaw to keep
+        return base_T_grasp.copy()
+    approach = np.array([0.0, 0.0, -1.0])
+    closing /= norm
+    level = base_T_grasp.copy()
+    level[:3, :3] = np.column_stack([approach, closing, np.cross(approach, closing)])
+    return level
+
+
 def trigger_reached(base_T_tcp_pred: np.ndarray, base_T_tcp_now: np.ndarray,
                     cfg: ControllerConfig) -> bool:
     """Line 18: dt < delta_t, dxy < delta_t_xOy and dR < delta_R between prediction and TCP.
@@ -344,7 +359,7 @@ class DynamicGraspController:
 
     def _predicted_tcp(self, at_s: float) -> np.ndarray:
         self.prediction = pred = self.predictor.predict(at_s)
-        grasp = self.target.copy()
+        grasp = level_grasp(self.target) if self.cfg.grasp_top_down else self.target.copy()
         grasp[:3, 3] = pred.position
         tcp = base_T_tcp_from_grasp(grasp, self.target_depth)
         # Keep the grasp's tilt, turn it to the predicted yaw, on the half turn the wrist can

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from dyngrasp.config import ControllerConfig, GripperConfig, WorkspaceConfig
-from dyngrasp.control.algorithm1 import (DynamicGraspController, State, pregrasp_pose,
-                                         trigger_reached)
+from dyngrasp.control.algorithm1 import (DynamicGraspController, State, level_grasp,
+                                         pregrasp_pose, trigger_reached)
 from dyngrasp.control.predictors import MomentumPredictor
 from dyngrasp.control.safety import WorkspaceBox
 from dyngrasp.control.trackers import NearestTracker
@@ -39,7 +39,7 @@ def empty(stamp_s: float) -> PerceptionResult:
 
 PAPER = ControllerConfig(approach_cone=0.0, object_centre=False, trigger_min_updates=0,
                          trigger_max_innovation_m=None, track_from_ready_m=None,
-                         refine_while_grasping=True)
+                         refine_while_grasping=True, grasp_top_down=False)
 # The test grasps (yaw 0) put the TCP at tool yaw pi: the ready pose faces the same way.
 READY_TCP = make_T(top_down_R(np.pi), [0.4, 0.0, 0.2])
 FAR_TCP = make_T(top_down_R(np.pi), [0.4, 0.3, 0.2])
@@ -67,6 +67,21 @@ def test_pregrasp_is_back_along_approach_and_keeps_only_yaw():
     assert np.allclose(pre[:3, 3], tilted[:3, 3] - 0.035 * tilted[:3, 2])
     assert np.allclose(pre[:3, 2], [0.0, 0.0, -1.0])          # rotation about z only
     assert tool_yaw(pre[:3, :3]) == pytest.approx(tool_yaw(tilted[:3, :3]))
+
+
+def test_a_levelled_grasp_approaches_straight_down_at_the_same_yaw_and_point():
+    p = [0.5, 0.1, -0.2]
+    tilted = top_down_grasp(p, yaw=0.4)
+    tilted[:3, :3] = rot_z(0.4) @ rot_x(0.3) @ rot_z(-0.4) @ tilted[:3, :3]   # tipped 0.3 rad
+    assert tilted[2, 0] > -0.99
+    level = level_grasp(tilted)
+    np.testing.assert_allclose(level[:3, 0], [0.0, 0.0, -1.0], atol=1e-12)
+    np.testing.assert_allclose(level[:3, :3] @ level[:3, :3].T, np.eye(3), atol=1e-12)
+    assert np.linalg.det(level[:3, :3]) == pytest.approx(1.0)
+    np.testing.assert_allclose(level[:3, 3], p)
+    closing = tilted[:3, 1][:2] / np.linalg.norm(tilted[:3, 1][:2])
+    np.testing.assert_allclose(level[:2, 1], closing, atol=1e-12)
+    np.testing.assert_allclose(level_grasp(top_down_grasp(p, 0.4)), top_down_grasp(p, 0.4), atol=1e-12)
 
 
 def test_trigger_thresholds_are_the_papers():
