@@ -137,20 +137,20 @@ class Servo:
             q_ik, _, lin = self.ik.step(q_ik, ref.T, self._posture_gain_per_step)
         self.q_ik = q_ik
 
-        # Approaching or leaving is judged by where this step goes, not by the last tick: after
-        # a halt the arm stands still and only the step can show the way out.
-        cond_next = lin.cond
+        speed_scale, v_max = 1.0, self.v_max   # well conditioned: singularity_scale's answer
         if lin.cond > self.cfg.singularity_slowdown_cond:
+            # Approaching or leaving is judged by where this step goes, not by the last tick:
+            # after a halt the arm stands still and only the step can show the way out.
             cond_next = self.ik.linearize(q_ik).cond
-        scale, sing_status = singularity_scale(cond_next, lin.cond, self.cfg)
-        if sing_status is ServoStatus.HALT_FOR_SINGULARITY:
-            return self._escape_singularity()
-        if sing_status is not ServoStatus.NO_WARNING:
-            status = sing_status
+            scale, sing_status = singularity_scale(cond_next, lin.cond, self.cfg)
+            if sing_status is ServoStatus.HALT_FOR_SINGULARITY:
+                return self._escape_singularity()
+            if sing_status is not ServoStatus.NO_WARNING:
+                status = sing_status
+            speed_scale = max(scale, 1e-3)
+            v_max = self.v_max * speed_scale
 
         # The posture pull is part of how q_ik moves, so it is part of the feed-forward.
-        speed_scale = max(scale, 1e-3)
-        v_max = self.v_max * speed_scale
         qd_ref, qdd_ref, at_bound, in_deadband = velocity_reference(
             self.q, self.qd, q_ik, self.ik.q_lo, self.ik.q_hi, lin.J_pinv, lin.N, twist, ref.a,
             self.ik.posture, self.cfg.posture_gain_per_s, v_max,
@@ -177,8 +177,8 @@ class Servo:
         if speed_scale != self._speed_scale:
             inp.max_velocity = self.v_max * speed_scale
             self._speed_scale = speed_scale
-        inp.target_velocity = qd_ref
-        inp.target_acceleration = qdd_ref
+        inp.target_velocity = qd_ref.tolist()   # pybind takes lists 5x faster than arrays
+        inp.target_acceleration = qdd_ref.tolist()
         try:
             result = self._otg.update(inp, out)
         except RuckigError:
@@ -189,8 +189,8 @@ class Servo:
                 # Even the stop failed: freeze the commanded position rather than extrapolate.
                 return self._emit(status, self.q, self._zeros, self._zeros)
             return self._decelerate(ServoStatus.RUCKIG_RECOVERY)
-        return self._emit(status, np.array(out.new_position), np.array(out.new_velocity),
-                          np.array(out.new_acceleration), from_ruckig=True)
+        new = np.array((out.new_position, out.new_velocity, out.new_acceleration))
+        return self._emit(status, new[0], new[1], new[2], from_ruckig=True)
 
     def _escape_singularity(self) -> JointCommand:
         """Halted at a singularity the Cartesian step cannot leave: move in joint space toward
