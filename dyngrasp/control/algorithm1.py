@@ -362,8 +362,8 @@ class DynamicGraspController:
         grasp = level_grasp(self.target) if self.cfg.grasp_top_down else self.target.copy()
         grasp[:3, 3] = pred.position
         tcp = base_T_tcp_from_grasp(grasp, self.target_depth)
-        # Keep the grasp's tilt, turn it to the predicted yaw, on the half turn the wrist can
-        # reach (a restarted filter may hold either one).
+        # Keep the grasp's tilt (none when levelled), turn it to the predicted yaw, on the half
+        # turn the wrist can reach (a restarted filter may hold either one).
         tcp_yaw = tool_yaw(tcp[:3, :3])
         yaw = wrist_yaw_goal(pred.yaw, tool_yaw(self._tcp_now[:3, :3]), self._neutral_yaw,
                              np.radians(self.cfg.wrist_yaw_limit_deg))

@@ -184,7 +184,8 @@ def chase(T, v, goal_T, goal_v, dt, v_max, a_max, gain):
 def reference_step(T, v, goal_T, goal_v, dt, v_max, a_max, w_max, gain):
     """One tick of the Cartesian reference, in place on the pose T and linear velocity v:
     the translation chases goal_T's (see chase), the rotation takes a geodesic step toward
-    goal_T's of at most w_max dt. Returns (linear acceleration used, the reference's twist (v, w))."""
+    goal_T's of at most w_max dt. Returns (linear acceleration used, the reference's twist
+    (v, w))."""
     a = chase(T, v, goal_T, goal_v, dt, v_max, a_max, gain)
     dr = so3_log(rotation_product(goal_T, T, True))
     ang = math.sqrt(dr @ dr)
