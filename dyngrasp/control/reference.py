@@ -33,4 +33,3 @@ class CartesianReference:
         self.a, self.twist = reference_step(self.T, self.v, base_T_goal, goal_velocity,
                                             self.dt_s, self.v_max, self.a_max, self.w_max,
                                             self.gain)
-

@@ -51,11 +51,6 @@ class WorkspaceBox:
         self.lo = np.asarray(cfg.min_xyz, dtype=float)
         self.hi = np.asarray(cfg.max_xyz, dtype=float)
 
-    def clamp(self, p_base: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Position clamped into the box, and a mask of the clamped axes."""
-        clamped = np.minimum(np.maximum(p_base, self.lo), self.hi)
-        return clamped, clamped != p_base
-
     def contains(self, p_base: np.ndarray) -> bool:
         return bool(self.inside(p_base))
 

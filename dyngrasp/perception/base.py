@@ -9,6 +9,7 @@ import numpy as np
 
 from dyngrasp.grasp import GraspGroup
 from dyngrasp.perception.frame import RGBDFrame
+from dyngrasp.perception.object_row import AXIS
 
 
 POSE_DIM = 12   # every feature row ends with its grasp's pose: R row-major, then t
@@ -35,8 +36,8 @@ class PerceptionResult:
         if self.objects is None:
             return None
         R, t = self.base_T_cam[:3, :3], self.base_T_cam[:3, 3]
-        return np.column_stack([self.objects[:, :3] @ R.T + t, self.objects[:, 3:6] @ R.T,
-                                self.objects[:, 6:]])
+        return np.column_stack([self.objects[:, :3] @ R.T + t, self.objects[:, AXIS] @ R.T,
+                                self.objects[:, AXIS.stop:]])
 
 
 class Perception(Protocol):
