@@ -145,7 +145,8 @@ def _eval_grasps(args: argparse.Namespace) -> int:
     result = run_grasps(load_config(args.config), args.objects, args.scenes, args.seed,
                         args.detector, args.per_scene, args.scale, clear=not args.top1_only,
                         in_water=args.in_water,
-                        report_dir=Path(args.report) if args.report else None)
+                        report_dir=Path(args.report) if args.report else None,
+                        protocol=args.protocol)
     if not args.json:
         result = {k: v for k, v in result.items() if k != "attempt_log"}
     emit(result, args.json, "dyngrasp eval grasps")
@@ -467,6 +468,11 @@ def build_parser() -> argparse.ArgumentParser:
     gr.add_argument("--report", help="write an HTML report with plots into this folder")
     gr.add_argument("--top1-only", action="store_true",
                     help="one grasp per scene instead of clearing the bin")
+    gr.add_argument("--protocol", choices=["bin", "paper"], default="bin",
+                    help="bin: no help, the bin ends at 3 failures in a row or the first round "
+                         "without a reachable grasp; paper: the paper's clear-the-bin, an "
+                         "operator puts back what leaves the bin and moves objects off the "
+                         "walls, ending at the tenth round without a grasp")
     gr.add_argument("--json", action="store_true", help="print one JSON object last")
     gr.set_defaults(func=_eval_grasps)
 

@@ -238,6 +238,27 @@ class BinWorld:
         """Put object i at a pose, at rest."""
         self._set_free_body(f"obj{i}", world_T_obj)
 
+    def wall_gap_m(self, i: int) -> float:
+        """How far object i's mesh stays from the nearest wall, inside the bin (negative: over
+        or outside a wall)."""
+        sx, sy = BIN_SIZE_XY
+        T = self.object_pose(i)
+        v = np.asarray(self.objects[i].mesh.vertices) @ T[:3, :3].T + T[:3, 3]
+        return float(min(sx / 2 - np.abs(v[:, 0]).max(), sy / 2 - np.abs(v[:, 1]).max()))
+
+    def put_back(self, indices: list[int], wall_gap_m: float = 0.03) -> None:
+        """The operator's hand: lay objects down again, each at a seeded random orientation a
+        few centimetres up, where all of it is at least wall_gap_m inside the walls, and let
+        them settle."""
+        half = np.asarray(BIN_SIZE_XY) / 2
+        for k, i in enumerate(indices):
+            R = Rotation.random(random_state=int(self.rng.integers(2**31))).as_matrix()
+            reach = float(np.linalg.norm(self.objects[i].mesh.vertices, axis=1).max())
+            room = np.maximum(half - wall_gap_m - reach, 0.0)
+            xy = self.rng.uniform(-room, room)
+            self.place(i, make_T(R, (xy[0], xy[1], 0.03 + reach + 0.05 * k)))
+        self.step(1.5)
+
     def close_and_lift(self, world_T_tcp: np.ndarray, closing_s: float, lift_m: float) -> None:
         """With the TCP at world_T_tcp: close the fingers from their opening over closing_s,
         let the grip settle, lift straight up by lift_m and hold."""

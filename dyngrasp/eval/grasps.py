@@ -40,6 +40,30 @@ LOOKS = ((0, np.array([0.0, 0.0, -1.0])), (1, np.array([0.0, 0.0, -1.0])),
          *((None, np.array([np.sin(_T) * c, np.sin(_T) * s, -np.cos(_T)]))
            for c, s in ((1, 0), (-1, 0), (0, 1), (0, -1))))
 PRECISION_TOP = 50   # grasps per frame the judge scores for precision@k
+# With an operator: objects closer than this to a wall are moved off it when no grasp is
+# reachable (the hand's housing reaches 3.5-4.5 cm from its axis).
+NUDGE_GAP_M = 0.03
+
+
+@dataclass(frozen=True)
+class ClearProtocol:
+    """When clearing a bin stops, and whether an operator helps."""
+
+    name: str
+    attempts_per_object: int
+    max_failures_in_row: int | None   # None: no limit
+    max_no_grasp: int                 # rounds without a reachable grasp that end the bin
+    operator: bool                    # puts back what left the bin, moves objects off walls
+
+
+PROTOCOLS = {
+    # Ours: walls and nobody to help; the bin ends at the first round without a grasp.
+    "bin": ClearProtocol("bin", 2, 3, 1, False),
+    # The paper's bin picking: its operator pushes back what scatters out of the workspace
+    # (it picks from a plate with no walls: here the operator moves objects off the walls
+    # instead), and a trial ends when no grasp is found for the tenth time.
+    "paper": ClearProtocol("paper", 3, None, 10, True),
+}
 
 
 @dataclass(frozen=True)
@@ -148,6 +172,7 @@ class BinScene:
         self.examples: list[GraspExample] = []
         self.ending = ""
         self.out_of_bin = 0   # objects knocked out of the bin (neither picked nor left in it)
+        self.put_back = 0     # objects the operator put back (knocked out) or moved off a wall
 
     def settle(self, seconds: float = 1.5) -> None:
         self.world.teleport_hand(observe_pose(self.world))
@@ -236,29 +261,46 @@ class BinScene:
                             float(gg.scores[k]), float(mu[k]), held[k], len(gg), k,
                             [self.objects[i].name for i in raised], len(picked), cog)
 
-    def clear(self, max_attempts: int, max_failures_in_row: int = 3) -> list[GraspAttempt]:
-        """Attempts until the bin is empty; `self.ending` says why it stopped."""
+    def clear(self, protocol: ClearProtocol, max_attempts: int) -> list[GraspAttempt]:
+        """Attempts until the bin is empty or the protocol ends it; `self.ending` says why."""
         self.settle()
+        w = self.world
         attempts: list[GraspAttempt] = []
-        fails = 0
+        fails = no_grasp = 0
         self.ending = "cleared"
-        while self.world.in_bin():
+        while True:
+            if protocol.operator:
+                self._operator([i for i in range(len(self.objects))
+                                if not w.removed[i] and i not in w.in_bin()])
+            if not w.in_bin():
+                break
             if len(attempts) >= max_attempts:
                 self.ending = "attempt_limit"
                 break
-            if fails >= max_failures_in_row:
+            if protocol.max_failures_in_row is not None and fails >= protocol.max_failures_in_row:
                 self.ending = "failures_in_row"
                 break
             a = self.attempt(len(attempts))
             if a is None:
-                self.ending = "no_grasp"
-                break
+                no_grasp += 1
+                if no_grasp >= protocol.max_no_grasp:
+                    self.ending = "no_grasp"
+                    break
+                if protocol.operator:
+                    self._operator([i for i in w.in_bin() if w.wall_gap_m(i) < NUDGE_GAP_M])
+                continue
             attempts.append(a)
             fails = 0 if a.success else fails + 1
-        w = self.world
         self.out_of_bin = sum(1 for i in range(len(self.objects))
                               if not w.removed[i] and i not in w.in_bin())
         return attempts
+
+    def _operator(self, indices: list[int]) -> None:
+        """The operator puts these objects down again in the middle of the bin."""
+        if indices:
+            self.world.put_back(indices, NUDGE_GAP_M)
+            self.put_back += len(indices)
+            self.world.teleport_hand(observe_pose(self.world))
 
 
 def make_objects(spec: str, count: int, seed: int, scale: float) -> list[EvalObject]:
@@ -273,16 +315,20 @@ def make_objects(spec: str, count: int, seed: int, scale: float) -> list[EvalObj
 def run_grasps(cfg: CellConfig, objects: str = "procedural", scenes: int = 5, seed: int = 0,
                detector: str = "analytic", per_scene: int = 6, scale: float = 1.0,
                clear: bool = True, show_progress: bool = True, in_water: bool = False,
-               report_dir: Path | None = None) -> dict:
-    """Evaluate `detector` on `scenes` seeded bins; the result holds the issue's JSON keys."""
+               report_dir: Path | None = None, protocol: str = "bin") -> dict:
+    """Evaluate `detector` on `scenes` seeded bins cleared under `protocol` (PROTOCOLS); the
+    result holds the issue's JSON keys."""
     if detector not in DETECTORS:
         raise DyngraspError(f"--detector {detector!r}: one of {DETECTORS}")
+    if protocol not in PROTOCOLS:
+        raise DyngraspError(f"--protocol {protocol!r}: one of {tuple(PROTOCOLS)}")
+    rules = PROTOCOLS[protocol]
     if scenes < 1 or per_scene < 1:
         raise DyngraspError("--scenes and --objects-per-scene must be at least 1")
     t0 = time.perf_counter()
     attempts: list[GraspAttempt] = []
     cleared, picked, total, firsts, grasps_seen, first_rank0 = 0, 0, 0, [], [], []
-    out_of_bin = 0
+    out_of_bin = put_back = 0
     precisions: list[dict[str, float]] = []
     examples: list[tuple[int, GraspExample, bool]] = []
     endings = {"cleared": 0, "no_grasp": 0, "failures_in_row": 0, "attempt_limit": 0}
@@ -293,7 +339,7 @@ def run_grasps(cfg: CellConfig, objects: str = "procedural", scenes: int = 5, se
         objs = make_objects(objects, per_scene, seed * 1000 + s, scale)
         scene = BinScene(cfg, objs, s, seed, detector, in_water)
         try:
-            got = scene.clear(2 * per_scene if clear else 1)
+            got = scene.clear(rules, rules.attempts_per_object * per_scene if clear else 1)
         finally:
             scene.world.close()
         attempts += got
@@ -307,6 +353,7 @@ def run_grasps(cfg: CellConfig, objects: str = "procedural", scenes: int = 5, se
         precisions += scene.precisions
         endings[scene.ending] += 1
         out_of_bin += scene.out_of_bin
+        put_back += scene.put_back
         examples += [(s, ex, bool(got and got[0].success)) for ex in scene.examples]
         bar.set_postfix(picked=f"{picked}/{total}", cleared=cleared)
     n = len(attempts)
@@ -314,7 +361,7 @@ def run_grasps(cfg: CellConfig, objects: str = "procedural", scenes: int = 5, se
     ks = precisions[0].keys() if precisions else ("1", "10", "50")
     result = {
         "detector": detector, "object_source": objects, "scenes": scenes, "objects": total,
-        "seed": seed, "in_water": in_water, "attempts": n,
+        "seed": seed, "in_water": in_water, "protocol": protocol, "attempts": n,
         "top1_success_rate": float(np.mean(firsts)),
         # How often the first attempt's grasp was the detector's very best (else the best the
         # hand could reach without its housing or camera hitting the bin).
@@ -328,6 +375,7 @@ def run_grasps(cfg: CellConfig, objects: str = "procedural", scenes: int = 5, se
         "cog_distance_m_median": float(np.nanmedian(cogs)) if np.isfinite(cogs).any() else None,
         "scene_endings": endings,
         "objects_out_of_bin": out_of_bin,
+        "operator_put_back": put_back,
         "precision_at_k": {k: float(np.mean([p[k] for p in precisions])) if precisions else 0.0
                            for k in ks},
         "wall_s": time.perf_counter() - t0,

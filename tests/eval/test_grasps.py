@@ -86,9 +86,26 @@ def test_eval_grasps_end_to_end_clears_part_of_a_small_bin():
     assert set(out["precision_at_k"]) == {"1", "10", "50"}
 
 
-def test_unknown_detector_is_refused():
+def test_unknown_detector_and_protocol_are_refused():
     with pytest.raises(DyngraspError, match="detector"):
         run_grasps(CellConfig(), detector="gsnet", scenes=1)
+    with pytest.raises(DyngraspError, match="--protocol 'plate'"):
+        run_grasps(CellConfig(), protocol="plate", scenes=1)
+
+
+def test_the_operator_moves_an_object_off_the_wall_and_back_into_the_bin():
+    world = _world_with_a_box()
+    world.place(0, make_T(t=(0.13, 0, 0.03)))      # 5 cm wide along y, 3 cm along x
+    world.step(0.5)
+    assert world.wall_gap_m(0) < 0.01
+    world.put_back([0])
+    assert world.wall_gap_m(0) > 0.03 and world.in_bin() == [0]
+    world.place(0, make_T(t=(0.30, 0, 0.03)))      # over the wall, on the table
+    world.step(0.5)
+    assert world.wall_gap_m(0) < 0 and world.in_bin() == []
+    world.put_back([0])
+    assert world.in_bin() == [0]
+    world.close()
 
 
 def test_eval_grasps_with_the_learned_detector_picks_from_a_bin():
