@@ -156,6 +156,7 @@ class BinWorld:
         for a in self._fingers:
             m.actuator_forcerange[a] = (-fr, fr)
         self._obj_bodies = [m.body(f"obj{i}").id for i in range(len(objects))]
+        self._obj_dofs = [int(m.jnt_dofadr[m.joint(f"obj{i}").id]) for i in range(len(objects))]
         hand_bodies = {b for b in range(m.nbody) if m.body_rootid[b] == m.body("hand").id}
         self._hand_geoms = {g for g in range(m.ngeom) if m.geom_bodyid[g] in hand_bodies}
         self.removed = [False] * len(objects)
@@ -225,6 +226,21 @@ class BinWorld:
         for _ in range(max(1, int(round(seconds / self.model.opt.timestep)))):
             mujoco.mj_step(self.model, self.data)
 
+    def settle(self, max_s: float = 5.0, speed_m_s: float = 0.005, turn_rad_s: float = 0.05) -> float:
+        """Step until every object left in the bin is at rest (or max_s has passed): a box
+        teetering against a wall still turns at 0.3 rad/s after 1.5 s. Returns the time taken."""
+        t = 0.0
+        while t < max_s:
+            self.step(0.1)
+            t += 0.1
+            # A free joint's velocity: linear (world), then angular (body frame).
+            v = np.array([self.data.qvel[self._obj_dofs[i]:self._obj_dofs[i] + 6]
+                          for i in self.in_bin()]).reshape(-1, 6)
+            if not len(v) or (np.linalg.norm(v[:, :3], axis=1).max() < speed_m_s and
+                              np.linalg.norm(v[:, 3:], axis=1).max() < turn_rad_s):
+                break
+        return t
+
     def move_tcp(self, start: np.ndarray, goal: np.ndarray, seconds: float) -> None:
         """Drive the hand target along a straight line (slerped rotation) from start to goal."""
         n = max(2, int(seconds / 0.01))
@@ -257,7 +273,8 @@ class BinWorld:
             room = np.maximum(half - wall_gap_m - reach, 0.0)
             xy = self.rng.uniform(-room, room)
             self.place(i, make_T(R, (xy[0], xy[1], 0.03 + reach + 0.05 * k)))
-        self.step(1.5)
+        self.step(1.0)
+        self.settle()
 
     def close_and_lift(self, world_T_tcp: np.ndarray, closing_s: float, lift_m: float) -> None:
         """With the TCP at world_T_tcp: close the fingers from their opening over closing_s,

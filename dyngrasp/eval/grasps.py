@@ -175,8 +175,10 @@ class BinScene:
         self.put_back = 0     # objects the operator put back (knocked out) or moved off a wall
 
     def settle(self, seconds: float = 1.5) -> None:
+        """Let the dropped objects fall for `seconds`, then until they are at rest."""
         self.world.teleport_hand(observe_pose(self.world))
         self.world.step(seconds)
+        self.world.settle()
 
     def judge_frame(self, gg: GraspGroup, count: int) -> tuple[np.ndarray, list[str | None]]:
         """The judge's mu for the top `count` grasps on the true meshes of what is in the bin,
@@ -256,7 +258,8 @@ class BinScene:
         w.set_fingers(self.cfg.robot.gripper.max_width_m)
         w.step(0.3)
         w.teleport_hand(observe_pose(w))
-        w.step(0.5)   # what fell settles before the next look
+        w.step(0.5)
+        w.settle()   # what fell comes to rest before the next look
         return GraspAttempt(self.index, n, success, self.objects[picked[0]].name if success else None,
                             float(gg.scores[k]), float(mu[k]), held[k], len(gg), k,
                             [self.objects[i].name for i in raised], len(picked), cog)

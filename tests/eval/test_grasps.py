@@ -93,6 +93,17 @@ def test_unknown_detector_and_protocol_are_refused():
         run_grasps(CellConfig(), protocol="plate", scenes=1)
 
 
+def test_settle_steps_until_a_dropped_object_is_at_rest():
+    world = _world_with_a_box()
+    world.place(0, make_T(t=(0, 0, 0.15)))
+    taken = world.settle()
+    v = world.data.qvel[world._obj_dofs[0]:world._obj_dofs[0] + 6]
+    assert 0.1 < taken < 5.0
+    assert np.linalg.norm(v[:3]) < 0.005 and np.linalg.norm(v[3:]) < 0.05
+    assert world.object_pose(0)[2, 3] < 0.03     # on the floor
+    world.close()
+
+
 def test_the_operator_moves_an_object_off_the_wall_and_back_into_the_bin():
     world = _world_with_a_box()
     world.place(0, make_T(t=(0.13, 0, 0.03)))      # 5 cm wide along y, 3 cm along x
