@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import signal
 import sys
 import threading
@@ -23,6 +24,10 @@ def serve(cfg: CellConfig, name: str, make_node: Callable, run: Callable, listen
     node = None
     try:
         node = make_node(session)
+        # What start-up built (modules, weights, the model) lives as long as the process:
+        # frozen, the collector's full passes skip it instead of walking it mid-loop.
+        gc.collect()
+        gc.freeze()
         stop: threading.Event = getattr(node, "stop_event", None) or node.stop
 
         def on_signal(signum, _frame):
