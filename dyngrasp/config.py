@@ -289,6 +289,12 @@ class ControllerConfig(_Section):
         "Close once the TCP is this near the grasp: fingers closing on the way down land on "
         "the fish's back and push it away."))
     close_delay_s: float = Field(0.4, ge=0, le=1, description="Grasp entry -> close, at the latest.")
+    grasp_extra_depth_m: float = Field(0.015, ge=0, le=0.05, description=(
+        "The grasp goal (not the pre-grasp) this much further along the approach than the "
+        "detected grasp's depth: the camera sees a fish's back (or the water above it), and "
+        "at the detected depth the fingertips stopped level with its centre and pushed it "
+        "off its top half. Camera perception only: the oracle's grasps are at the true "
+        "centre. 0: the detected depth (the paper's)."))
     refine_while_grasping: bool = Field(False, description=(
         "Keep measuring the target while the TCP descends and the fingers close (the paper's). "
         "False: the prediction made at line 18 stands (the goal still moves on it with lead_s); "

@@ -381,7 +381,10 @@ class DynamicGraspController:
         else:
             lead = self.cfg.lead_s
         self._last_check_s = now_s
-        self.goal = MotionGoal(self._predicted_tcp(now_s + lead), self._prediction_twist())
+        tcp = self._predicted_tcp(now_s + lead)
+        if self.cfg.perception != "oracle":
+            tcp[:3, 3] += self.cfg.grasp_extra_depth_m * tcp[:3, 2]   # TCP z is the approach
+        self.goal = MotionGoal(tcp, self._prediction_twist())
 
     # --- servo-rate step ---------------------------------------------------------------------
 

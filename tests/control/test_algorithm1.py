@@ -351,6 +351,20 @@ def test_the_grasp_goal_moves_with_the_fish_at_the_lead(lead_s):
         assert c.goal.twist[:3] == pytest.approx(v)
 
 
+def test_camera_grasp_goals_go_deeper_than_the_detected_depth_and_the_oracles_do_not():
+    z = {}
+    for perception, extra in (("analytic", 0.0), ("analytic", 0.015), ("oracle", 0.015)):
+        c = make_ctrl(PAPER.model_copy(update={"perception": perception, "grasp_extra_depth_m": extra}))
+        t = track_moving(c, np.zeros(3), frames=4)
+        pregrasp_z = c.goal.base_T_tcp[2, 3]
+        c.step(t + 0.02, c.base_T_tcp_pred, 0.085)                # line 18
+        assert c.state is State.GRASPING
+        z[perception, extra] = pregrasp_z, c.goal.base_T_tcp[2, 3]
+    assert z["analytic", 0.015][1] == pytest.approx(z["analytic", 0.0][1] - 0.015, abs=1e-9)
+    assert z["analytic", 0.015][0] == pytest.approx(z["analytic", 0.0][0], abs=1e-9)  # pre-grasp
+    assert z["oracle", 0.015] == pytest.approx(z["analytic", 0.0], abs=1e-9)
+
+
 def test_line_18_waits_for_a_settled_track():
     """The TCP already where line 18 wants it: the trigger still waits for
     trigger_min_updates measurements, and after a measurement far from its prediction (a turn,
