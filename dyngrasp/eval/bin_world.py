@@ -226,7 +226,8 @@ class BinWorld:
         for _ in range(max(1, int(round(seconds / self.model.opt.timestep)))):
             mujoco.mj_step(self.model, self.data)
 
-    def settle(self, max_s: float = 5.0, speed_m_s: float = 0.005, turn_rad_s: float = 0.05) -> float:
+    def settle(self, max_s: float = 5.0, speed_m_s: float = 0.005,
+               turn_rad_s: float = 0.05) -> float:
         """Step until every object left in the bin is at rest (or max_s has passed): a box
         teetering against a wall still turns at 0.3 rad/s after 1.5 s. Returns the time taken."""
         t = 0.0
@@ -264,15 +265,17 @@ class BinWorld:
 
     def put_back(self, indices: list[int], wall_gap_m: float = 0.03) -> None:
         """The operator's hand: lay objects down again, each at a seeded random orientation a
-        few centimetres up, where all of it is at least wall_gap_m inside the walls, and let
-        them settle."""
+        few centimetres up (in water: in the water, as at the drop), where all of it is at
+        least wall_gap_m inside the walls, and let them settle."""
         half = np.asarray(BIN_SIZE_XY) / 2
         for k, i in enumerate(indices):
             R = Rotation.random(random_state=int(self.rng.integers(2**31))).as_matrix()
             reach = float(np.linalg.norm(self.objects[i].mesh.vertices, axis=1).max())
             room = np.maximum(half - wall_gap_m - reach, 0.0)
             xy = self.rng.uniform(-room, room)
-            self.place(i, make_T(R, (xy[0], xy[1], 0.03 + reach + 0.05 * k)))
+            z = self.rng.uniform(0.02, WATER_LEVEL_M - 0.015) if self.in_water \
+                else 0.03 + reach + 0.05 * k
+            self.place(i, make_T(R, (xy[0], xy[1], z)))
         self.step(1.0)
         self.settle()
 

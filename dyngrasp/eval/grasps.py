@@ -299,7 +299,7 @@ class BinScene:
         return attempts
 
     def _operator(self, indices: list[int]) -> None:
-        """The operator puts these objects down again in the middle of the bin."""
+        """The operator puts these objects down again inside the bin, off its walls."""
         if indices:
             self.world.put_back(indices, NUDGE_GAP_M)
             self.put_back += len(indices)

@@ -354,7 +354,8 @@ def test_the_grasp_goal_moves_with_the_fish_at_the_lead(lead_s):
 def test_camera_grasp_goals_go_deeper_than_the_detected_depth_and_the_oracles_do_not():
     z = {}
     for perception, extra in (("analytic", 0.0), ("analytic", 0.015), ("oracle", 0.015)):
-        c = make_ctrl(PAPER.model_copy(update={"perception": perception, "grasp_extra_depth_m": extra}))
+        cfg = PAPER.model_copy(update={"perception": perception, "grasp_extra_depth_m": extra})
+        c = make_ctrl(cfg)
         t = track_moving(c, np.zeros(3), frames=4)
         pregrasp_z = c.goal.base_T_tcp[2, 3]
         c.step(t + 0.02, c.base_T_tcp_pred, 0.085)                # line 18

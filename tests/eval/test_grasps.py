@@ -86,6 +86,14 @@ def test_eval_grasps_end_to_end_clears_part_of_a_small_bin():
     assert set(out["precision_at_k"]) == {"1", "10", "50"}
 
 
+def test_eval_grasps_under_the_papers_protocol_reports_the_operators_help():
+    out = run_grasps(CellConfig(), "procedural", scenes=1, seed=0, per_scene=2, show_progress=False,
+                     protocol="paper")
+    assert out["protocol"] == "paper" and out["objects"] == 2 and 1 <= out["attempts"] <= 6
+    assert out["operator_put_back"] >= 0 and out["objects_out_of_bin"] == 0
+    assert sum(out["scene_endings"].values()) == 1
+
+
 def test_unknown_detector_and_protocol_are_refused():
     with pytest.raises(DyngraspError, match="detector"):
         run_grasps(CellConfig(), detector="gsnet", scenes=1)
