@@ -273,8 +273,9 @@ class BinScene:
         self.ending = "cleared"
         while True:
             if protocol.operator:
+                inside = set(w.in_bin())
                 self._operator([i for i in range(len(self.objects))
-                                if not w.removed[i] and i not in w.in_bin()])
+                                if not w.removed[i] and i not in inside])
             if not w.in_bin():
                 break
             if len(attempts) >= max_attempts:
