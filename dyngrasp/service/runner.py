@@ -20,7 +20,7 @@ def serve(cfg: CellConfig, name: str, make_node: Callable, run: Callable, listen
     The node's `stop` event is what the signals set; its `shutdown` (or `close`) runs before the
     session is closed, so that the interpreter never hangs on a live callback at exit."""
     sys.setswitchinterval(cfg.service.gil_switch_interval_s)
-    session = open_session(cfg.service, listen=listen, robot=cfg.name, user=user or name)
+    session = open_session(cfg.service, listen=listen, robot=cfg.name, user=user or name, node=True)
     node = None
     try:
         node = make_node(session)

@@ -14,14 +14,15 @@ from dyngrasp.exceptions import ConfigError, MessageError
 from dyngrasp.service.access import auth_settings
 
 JSON = "application/json"
-NODE_USERS = ("robot", "perceive", "control")
 T = TypeVar("T")
 
 
 def zenoh_config(service: ServiceConfig, listen: bool, robot: str = "rizon4",
-                 user: str | None = None, password: str | None = None) -> zenoh.Config:
+                 user: str | None = None, password: str | None = None,
+                 node: bool = False) -> zenoh.Config:
     """Peer mode, multicast scouting off: the node listening on `service.endpoint` is the
-    rendezvous, every other node connects to it (and to the others it hears of through it)."""
+    rendezvous, every other node connects to it (and to the others it hears of through it).
+    node: one of the cell's processes, which listens too; a client (any user) only connects."""
     c = zenoh.Config()
     c.insert_json5("mode", '"peer"')
     c.insert_json5("scouting/multicast/enabled", "false")
@@ -32,15 +33,18 @@ def zenoh_config(service: ServiceConfig, listen: bool, robot: str = "rizon4",
         c.insert_json5("connect/endpoints", json.dumps(list(service.peers)))
     else:
         # A node listens so that the others can reach it; a client only connects out, so that
-        # every link it has is one it opened, on which its peer checked its credentials.
-        c.insert_json5("listen/endpoints", json.dumps([f"{proto}/{host}:0"] if user in NODE_USERS else []))
+        # every link it has is one it opened, on which its peer checked its credentials (a
+        # client that listened, as any client logged in as a node's user once did, also took
+        # links from the nodes, which it cannot authenticate: now and then it lost the race
+        # and never heard the cell).
+        c.insert_json5("listen/endpoints", json.dumps([f"{proto}/{host}:0"] if node else []))
         c.insert_json5("connect/endpoints", json.dumps([service.endpoint, *service.peers]))
     # A killed or frozen node is noticed within about a lease (Zenoh's default is 10 s).
     c.insert_json5("transport/link/tx/lease", str(service.liveliness_lease_ms))
     tls = service.tls
     if proto == "tls":
         link = {"root_ca_certificate": tls.root_ca_certificate}
-        if user in NODE_USERS or listen:
+        if node or listen:
             if tls.certificate is None or tls.private_key is None:
                 raise ConfigError("service.tls.certificate and private_key: a node needs them "
                                   "to listen on a tls/ endpoint")
@@ -68,10 +72,12 @@ def router_config(service: ServiceConfig, listen: list[str], connect: list[str])
 
 
 def open_session(service: ServiceConfig, listen: bool = False, robot: str = "rizon4",
-                 user: str | None = None, password: str | None = None) -> zenoh.Session:
-    """A session on the cell. With authentication on, `user` is the node's name or a client's
-    user (`password` then from the users file for nodes, given for clients)."""
-    return zenoh.open(zenoh_config(service, listen, robot, user, password))
+                 user: str | None = None, password: str | None = None,
+                 node: bool = False) -> zenoh.Session:
+    """A session on the cell, a node's (`node`) or a client's. With authentication on, `user`
+    is the node's name or a client's user (`password` then from the users file for nodes,
+    given for clients)."""
+    return zenoh.open(zenoh_config(service, listen, robot, user, password, node))
 
 
 def to_json(obj: Any) -> bytes:
