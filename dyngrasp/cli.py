@@ -3,12 +3,8 @@
 from __future__ import annotations
 
 import argparse
-import os
 import signal
 import sys
-
-# Offscreen GL rendering of the wrist camera where it exists (the ray-cast fallback differs).
-os.environ.setdefault("MUJOCO_GL", "egl")
 
 from dyngrasp.config import load_config, parse_config
 from dyngrasp.exceptions import DyngraspError

@@ -2,7 +2,7 @@
 to close: what a failure cause alone does not say (evaluation only: it reads ground truth).
 
     .venv/bin/python scripts/attempt_geometry.py [--perception analytic] [--fish 3]
-        [--seeds 0 1 2 3] [--time-limit 30] [--json]
+        [--tracker nearest] [--seeds 0 1 2 3] [--time-limit 30] [--json]
 
 Per attempt: the fish centre in the TCP frame (x along the jaw, y the closing axis, z the
 approach, cm), the fish's long axis against the TCP's x (deg, modulo a half turn), its speed
@@ -34,7 +34,9 @@ def fish_in_tcp(episode: CatchEpisode, fish_id: int) -> dict:
     speed = float(np.linalg.norm(v))
     heading = v / speed if speed > 0.02 else fish.world_T_fish[:2, 0]
     ahead = float((fish.world_T_fish[:2, 3] - site.xpos[:2]) @ heading)
-    return {"t_s": tank.time_s, "xyz_cm": (p[:3] * 100).round(1).tolist(), "yaw_deg": round(float(yaw), 1),
+    others = [np.linalg.norm(f.world_T_fish[:2, 3] - fish.world_T_fish[:2, 3])
+              for f in tank.truth.fish() if f.fish_id != fish_id]
+    return {"neighbour_cm": round(100 * float(min(others)), 1) if others else None, "t_s": tank.time_s, "xyz_cm": (p[:3] * 100).round(1).tolist(), "yaw_deg": round(float(yaw), 1),
             "speed_cm_s": round(speed * 100, 1), "ahead_cm": round(ahead * 100, 1)}
 
 
@@ -68,12 +70,13 @@ def run(cfg: CellConfig, seed: int, time_limit_s: float) -> list[dict]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--perception", default="analytic", choices=("oracle", "analytic", "learned"))
+    ap.add_argument("--tracker", default="nearest", choices=("nearest", "association"))
     ap.add_argument("--fish", type=int, default=3)
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3])
     ap.add_argument("--time-limit", type=float, default=30.0)
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
-    cfg = with_overrides(CellConfig(), count=args.fish, perception=args.perception)
+    cfg = with_overrides(CellConfig(), count=args.fish, perception=args.perception, tracker=args.tracker)
     rows = [r for s in args.seeds for r in run(cfg, s, args.time_limit)]
     for r in rows:
         parts = [f"seed {r['seed']}", "CAUGHT" if r["caught"] else f"{r['cause']:<21}"]
@@ -81,7 +84,7 @@ def main() -> None:
             g = r.get(when)
             parts.append(f"{when}: -" if g is None else
                          f"{when}: fish ({g['xyz_cm'][0]:5.1f},{g['xyz_cm'][1]:5.1f},{g['xyz_cm'][2]:5.1f}) cm "
-                         f"yaw {g['yaw_deg']:6.1f} ahead {g['ahead_cm']:5.1f}")
+                         f"yaw {g['yaw_deg']:6.1f} ahead {g['ahead_cm']:5.1f} nb {g['neighbour_cm'] or 0:4.1f}")
         print(" | ".join(parts))
     closes = [r for r in rows if "close" in r]
     summary = {"attempts": len(rows), "catches": sum(r["caught"] for r in rows)}

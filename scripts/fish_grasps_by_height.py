@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 
+import dyngrasp  # noqa: F401  (before MuJoCo: it picks MuJoCo's GL backend)
 import mujoco
 import numpy as np
 

@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Callable
 
 import numpy as np
+from scipy.stats import binomtest
 from tqdm import tqdm
 
 from dyngrasp.config import CellConfig, WorkspaceConfig, parse_config
@@ -174,6 +175,15 @@ def with_overrides(cfg: CellConfig, **kw) -> CellConfig:
     return parse_config(d, source="command line")
 
 
+def success_ci95(successes: int, trials: int) -> list[float] | None:
+    """Wilson 95% interval of a success rate ([low, high]; None without trials): 36 attempts
+    leave about +-16 points, so two runs compare only where their intervals say so."""
+    if trials == 0:
+        return None
+    ci = binomtest(successes, trials).proportion_ci(confidence_level=0.95, method="wilson")
+    return [float(ci.low), float(ci.high)]
+
+
 def aggregate(episodes: list[dict], settings: dict) -> dict:
     attempts = sum(e["attempts"] for e in episodes)
     catches = sum(e["catches"] for e in episodes)
@@ -184,6 +194,7 @@ def aggregate(episodes: list[dict], settings: dict) -> dict:
     return {
         "episodes": len(episodes), "attempts": attempts, "catches": catches,
         "attempt_success_rate": catches / attempts if attempts else 0.0,
+        "attempt_success_rate_ci95": success_ci95(catches, attempts),
         "object_success_rate": caught / fish if fish else 0.0,
         "time_to_grasp_s_median": float(np.median(ttg)) if ttg else None,
         "time_to_grasp_s_p90": float(np.percentile(ttg, 90)) if ttg else None,

@@ -2,7 +2,7 @@
 
 import pytest
 
-from dyngrasp.eval.catch import aggregate
+from dyngrasp.eval.catch import aggregate, success_ci95
 from dyngrasp.eval.referee import FAILURE_CAUSES, Attempt, classify_failure
 
 
@@ -37,5 +37,16 @@ def test_aggregate_counts_and_keys():
     assert out["time_to_grasp_s_median"] == 2.0
     assert out["failures"]["prediction_behind"] == 2
     assert out["realtime_factor"] == pytest.approx(3.0)
+    lo, hi = out["attempt_success_rate_ci95"]
+    assert lo < 0.75 < hi
     for key in ("episodes", "attempts", "catches", "time_to_grasp_s_p90", "per_episode", "seed"):
         assert key in out
+
+
+def test_success_interval_narrows_with_trials():
+    # Wilson interval, worked values: 19 of 36 -> 0.370 .. 0.680.
+    assert success_ci95(19, 36) == pytest.approx([0.3701, 0.6801], abs=1e-4)
+    wide, narrow = success_ci95(19, 36), success_ci95(190, 360)
+    assert narrow[1] - narrow[0] < 0.4 * (wide[1] - wide[0])
+    assert success_ci95(5, 5)[1] == pytest.approx(1.0) and success_ci95(5, 5)[0] < 1.0
+    assert success_ci95(0, 0) is None
