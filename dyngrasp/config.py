@@ -228,6 +228,10 @@ class AssociationTrackerConfig(_Section):
         "Only grasps within gate_m of the predicted target compete (beyond the paper: stops "
         "switches between two similar fish)."))
     gate_m: float = Field(0.05, gt=0, le=1.0, description="Gate radius about the prediction (m).")
+    distance_weight: float = Field(0.0, ge=0, le=10, description=(
+        "With gate, each grasp's correspondence less this times its distance from the "
+        "prediction over gate_m: of two look-alikes in the gate (two identical fish crossing) "
+        "the one where the target is expected wins. 0: similarity alone decides."))
     min_similarity: float = Field(0.5, ge=-1, le=1, description=(
         "Best cosine correspondence below this: the target is not in the frame."))
 

@@ -94,14 +94,15 @@ class AssociationTracker:
         if len(grasps_base) == 0:
             return None
         unit = self._unit_rows(features)
-        s = unit @ self.feature
+        s = score = unit @ self.feature
         if self.cfg.gate:
-            far = np.linalg.norm(grasps_base.translations - previous_base_T_grasp[:3, 3], axis=1) \
-                > self.cfg.gate_m
-            s = np.where(far, -np.inf, s)
-        best = int(np.argmax(s))
-        self.last_similarity = float(s[best])
-        if not s[best] >= self.cfg.min_similarity:
+            d = np.linalg.norm(grasps_base.translations - previous_base_T_grasp[:3, 3], axis=1)
+            score = np.where(d > self.cfg.gate_m, -np.inf, s - self.cfg.distance_weight * d / self.cfg.gate_m)
+        best = int(np.argmax(score))
+        # The pick, then the floor: a look-alike kept above the floor by the distance term is how
+        # a track switches (picking among those above the floor: more switches, 64 sequences).
+        self.last_similarity = float(s[best]) if np.isfinite(score[best]) else -np.inf
+        if not self.last_similarity >= self.cfg.min_similarity:
             return None
         self.feature = unit[best]
         return best

@@ -152,6 +152,26 @@ def test_tracker_follows_the_feature_not_the_nearest_and_gates_by_position():
         lost.select(g1, np.zeros((2, 12)), prev)
 
 
+def test_the_distance_weight_prefers_the_look_alike_where_the_target_is_expected():
+    e = np.eye(4)
+    g0 = _grasps([[0.4, 0.0, -0.2]])
+    prev = g0.poses()[0]
+    # Two look-alikes in the gate: the farther one (4 cm) a little more similar (0.99 vs 0.95).
+    g1 = _grasps([[0.44, 0.0, -0.2], [0.405, 0.0, -0.2]])
+    rows = _rows(np.array([0.99 * e[0] + 0.141 * e[1], 0.95 * e[0] + 0.312 * e[1]]), g1)
+    picks = {}
+    for w in (0.0, 1.0):
+        t = AssociationTracker(AssociationTrackerConfig(gate=True, gate_m=0.05, distance_weight=w))
+        t.start(_rows(e[:1], g0)[0])
+        picks[w] = t.select(g1, rows, prev)
+    assert picks == {0.0: 0, 1.0: 1}
+    # The floor still applies to the similarity itself, not to the weighted score.
+    t = AssociationTracker(AssociationTrackerConfig(gate=True, gate_m=0.05, distance_weight=1.0,
+                                                    min_similarity=0.97))
+    t.start(_rows(e[:1], g0)[0])
+    assert t.select(g1, rows, prev) is None and t.last_similarity == pytest.approx(0.95, abs=1e-3)
+
+
 def test_tracker_state_across_frames_lost_target_and_reinitialisation():
     events = []
     region = WorkspaceBox(WorkspaceConfig(min_xyz=(0.2, -0.3, -0.4), max_xyz=(0.7, 0.3, -0.1)))
