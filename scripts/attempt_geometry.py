@@ -6,7 +6,8 @@ to close: what a failure cause alone does not say (evaluation only: it reads gro
 
 Per attempt: the fish centre in the TCP frame (x along the jaw, y the closing axis, z the
 approach, cm), the fish's long axis against the TCP's x (deg, modulo a half turn), its speed
-and how far it was ahead of the TCP along its motion (cm, > 0: the TCP lags).
+and how far it was ahead of the TCP along its motion (cm, > 0: the TCP lags), and how far
+the nearest other fish was (cm, "nb").
 """
 
 from __future__ import annotations
@@ -36,8 +37,9 @@ def fish_in_tcp(episode: CatchEpisode, fish_id: int) -> dict:
     ahead = float((fish.world_T_fish[:2, 3] - site.xpos[:2]) @ heading)
     others = [np.linalg.norm(f.world_T_fish[:2, 3] - fish.world_T_fish[:2, 3])
               for f in tank.truth.fish() if f.fish_id != fish_id]
-    return {"neighbour_cm": round(100 * float(min(others)), 1) if others else None, "t_s": tank.time_s, "xyz_cm": (p[:3] * 100).round(1).tolist(), "yaw_deg": round(float(yaw), 1),
-            "speed_cm_s": round(speed * 100, 1), "ahead_cm": round(ahead * 100, 1)}
+    return {"t_s": tank.time_s, "xyz_cm": (p[:3] * 100).round(1).tolist(), "yaw_deg": round(float(yaw), 1),
+            "speed_cm_s": round(speed * 100, 1), "ahead_cm": round(ahead * 100, 1),
+            "neighbour_cm": round(100 * float(min(others)), 1) if others else None}
 
 
 def run(cfg: CellConfig, seed: int, time_limit_s: float) -> list[dict]:
@@ -84,7 +86,8 @@ def main() -> None:
             g = r.get(when)
             parts.append(f"{when}: -" if g is None else
                          f"{when}: fish ({g['xyz_cm'][0]:5.1f},{g['xyz_cm'][1]:5.1f},{g['xyz_cm'][2]:5.1f}) cm "
-                         f"yaw {g['yaw_deg']:6.1f} ahead {g['ahead_cm']:5.1f} nb {g['neighbour_cm'] or 0:4.1f}")
+                         f"yaw {g['yaw_deg']:6.1f} ahead {g['ahead_cm']:5.1f} "
+                         f"nb {g['neighbour_cm'] or 0:4.1f}")
         print(" | ".join(parts))
     closes = [r for r in rows if "close" in r]
     summary = {"attempts": len(rows), "catches": sum(r["caught"] for r in rows)}

@@ -97,10 +97,11 @@ class AssociationTracker:
         s = score = unit @ self.feature
         if self.cfg.gate:
             d = np.linalg.norm(grasps_base.translations - previous_base_T_grasp[:3, 3], axis=1)
-            score = np.where(d > self.cfg.gate_m, -np.inf, s - self.cfg.distance_weight * d / self.cfg.gate_m)
+            score = np.where(d > self.cfg.gate_m, -np.inf,
+                             s - self.cfg.distance_weight * d / self.cfg.gate_m)
         best = int(np.argmax(score))
-        # The pick, then the floor: a look-alike kept above the floor by the distance term is how
-        # a track switches (picking among those above the floor: more switches, 64 sequences).
+        # The floor on the pick's own similarity: choosing among the grasps above it instead
+        # keeps a track alive on a look-alike, and switched more (64 tracking sequences).
         self.last_similarity = float(s[best]) if np.isfinite(score[best]) else -np.inf
         if not self.last_similarity >= self.cfg.min_similarity:
             return None
