@@ -27,6 +27,7 @@ from dyngrasp.perception.postprocess import PostProcessor
 MIN_POINTS = 16
 POSTPROCESS_NEIGHBOURS = 1024   # cloud points within reach the post-processing looks at (as analytic's)
 COLOR_POINTS = 16   # the paper's K: points of each grasp's colour group
+FRICTION_FLOOR = 0.05   # the friction check's factor for a grasp that fails it: last, not gone
 
 
 def decode(scores: np.ndarray, widths: np.ndarray, stable: np.ndarray, approaches: np.ndarray,
@@ -158,9 +159,18 @@ class LearnedDetector:
         gg, seed_rows, grasp_rows = gg[order], seed_rows[order], grasp_rows[order]
         t3 = time.perf_counter()
         self.last_timing_ms["nms"] = 1e3 * (t3 - t2)
-        ok, gg = self.postprocess.keep_mask(gg, points.astype(np.float64),
-                                            cKDTree(points), collision_detection)
+        tree, cloud = cKDTree(points), points.astype(np.float64)
+        ok, gg = self.postprocess.keep_mask(gg, cloud, tree, collision_detection)
         gg, seed_rows, grasp_rows = gg[ok], seed_rows[ok], grasp_rows[ok]
+        if cfg.friction_check and len(gg):
+            # The network's score x the label's (1.1 - mu) on what the camera saw: the score
+            # head is the least trained part (model card), and the observed surface still
+            # tells a slipping grasp from a holding one.
+            mu = self.postprocess.friction(gg, cloud, tree)
+            quality = np.where(np.isfinite(mu), np.clip(1.1 - mu, FRICTION_FLOOR, 1.1), FRICTION_FLOOR)
+            gg.grasp_group_array[:, 0] *= quality
+            order = np.argsort(-gg.scores, kind="stable")
+            gg, seed_rows, grasp_rows = gg[order], seed_rows[order], grasp_rows[order]
         t4 = time.perf_counter()
         self.last_timing_ms["collision_centering"] = 1e3 * (t4 - t3)
         color = color_groups(points, colors, enc.group_idx, enc.group_tree, gg, k)

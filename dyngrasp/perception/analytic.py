@@ -17,23 +17,9 @@ from dyngrasp.geometry import grasp_rotations
 from dyngrasp.grasp import GraspGroup
 from dyngrasp.labels.object_labels import run_kernel
 from dyngrasp.perception.cloud import checked_cloud
+from dyngrasp.perception.normals import estimate_normals
 from dyngrasp.perception.objects import cluster
 from dyngrasp.perception.postprocess import PostProcessor
-
-
-def estimate_normals(points: np.ndarray, k: int = 12, tree: cKDTree | None = None) -> np.ndarray:
-    """(N, 3) unit normals by PCA over k neighbours, turned toward the camera at the origin."""
-    tree = tree or cKDTree(points)
-    k = min(k, len(points))
-    _, idx = tree.query(points, k=k)
-    nb = points[idx.reshape(len(points), k)]
-    centred = nb - nb.mean(axis=1, keepdims=True)
-    cov = np.einsum("nki,nkj->nij", centred, centred)
-    _, vecs = np.linalg.eigh(cov)
-    normals = vecs[:, :, 0]
-    flip = (normals * points).sum(axis=1) > 0
-    normals[flip] *= -1.0
-    return normals
 
 
 def stable_score(centroid: np.ndarray, t: np.ndarray, R: np.ndarray, labels: np.ndarray) -> np.ndarray:

@@ -12,7 +12,8 @@ from scipy.spatial import cKDTree
 
 from dyngrasp.config import GripperGeometryConfig
 from dyngrasp.grasp import GraspGroup
-from dyngrasp.labels.object_labels import run_kernel
+from dyngrasp.labels.object_labels import reach_m, run_kernel
+from dyngrasp.perception.normals import estimate_normals
 
 
 class PostProcessor:
@@ -50,6 +51,26 @@ class PostProcessor:
         arr[keep, 1] = width[keep]
         self.last_timing_ms = 1e3 * (time.perf_counter() - t0)
         return keep, out
+
+    def friction(self, gg: GraspGroup, points: np.ndarray, tree: cKDTree,
+                 normal_neighbours: int = 12, contact_band_m: float = 0.004) -> np.ndarray:
+        """(G,) force-closure mu of each grasp as it stands, on the observed points (inf:
+        nothing to close on), with normals estimated on the points within the grasps' reach
+        only (the analytic detector's test and defaults)."""
+        if len(gg) == 0:
+            return np.zeros(0)
+        points = np.asarray(points, dtype=np.float64)
+        near = np.unique(np.concatenate(tree.query_ball_point(gg.translations, reach_m(self.gripper))))
+        near = near.astype(np.int64)   # (a float array when no point is near)
+        normals = np.zeros_like(points)
+        if len(near):
+            normals[near] = estimate_normals(points[near], normal_neighbours)
+        depths, which = np.unique(gg.depths.astype(float), return_inverse=True)
+        mu, _, _ = run_kernel(points, normals, None, gg.translations, gg.rotation_matrices[:, None],
+                              depths, self.neighbours, self.gripper, self.min_points,
+                              per_origin=True, check_collision=False, tree=tree,
+                              contact_band_m=contact_band_m)
+        return mu[np.arange(len(gg)), 0, which]
 
     def __call__(self, gg: GraspGroup, points: np.ndarray, tree: cKDTree | None = None) -> GraspGroup:
         keep, centred = self.keep_mask(gg, points, tree)

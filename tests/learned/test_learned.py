@@ -150,24 +150,51 @@ def test_checkpoint_errors_name_the_file_and_version(tmp_path):
     assert meta["depths_m"][0] == 0.005 and not loaded.training
 
 
-def test_the_committed_weights_load_and_find_grasps_on_a_sample_frame():
-    """The default checkpoint (weights/geometry_v1.pt) on a synthetic fish lying on a floor,
-    seen from above, through the SDK-shaped call (voxels, outliers, network, post-processing)."""
-    from dyngrasp.perception.detector import GraspDetector
-
+def fish_on_floor() -> tuple[np.ndarray, np.ndarray]:
+    """A synthetic fish lying on a floor seen from above (camera frame): points and colours."""
     fish = fish_cloud()
     g = np.stack(np.meshgrid(np.linspace(-0.12, 0.12, 120), np.linspace(-0.1, 0.1, 100)), -1).reshape(-1, 2)
     floor = np.column_stack([g, np.full(len(g), 0.365)]).astype(np.float32)
     floor = floor[~((np.abs(floor[:, 0]) < 0.05) & (np.abs(floor[:, 1]) < 0.013))]
     colors = np.vstack([np.tile([0.8, 0.4, 0.1], (len(fish), 1)), np.full((len(floor), 3), 0.5)])
+    return np.vstack([fish, floor]), colors.astype(np.float32)
+
+
+def test_the_committed_weights_load_and_find_grasps_on_a_sample_frame():
+    """The default checkpoint (weights/geometry_v1.pt) on a synthetic fish lying on a floor,
+    seen from above, through the SDK-shaped call (voxels, outliers, network, post-processing)."""
+    from dyngrasp.perception.detector import GraspDetector
+
+    cloud, colors = fish_on_floor()
     det = GraspDetector(detector="learned")
-    gg, _ = det.get_grasp(np.vstack([fish, floor]), colors.astype(np.float32),
-                          approach=np.array([0.0, 0.0, 1.0]), approach_thresh=np.radians(30))
+    gg, _ = det.get_grasp(cloud, colors, approach=np.array([0.0, 0.0, 1.0]),
+                          approach_thresh=np.radians(30))
     assert len(gg) >= 1 and (np.diff(gg.scores) <= 1e-9).all()
     # On the fish: grasp centres near its points, approaching from the camera's side.
-    d = np.linalg.norm(gg.translations[:, None] - fish[None], axis=2).min(axis=1)
+    d = np.linalg.norm(gg.translations[:, None] - fish_cloud()[None], axis=2).min(axis=1)
     assert (d < 0.02).all()
     assert (gg.rotation_matrices[:, 2, 0] >= np.cos(np.radians(30)) - 1e-6).all()
+
+
+def test_the_friction_check_reranks_the_same_grasps():
+    """friction_check scales each post-processed grasp's score by (1.1 - mu) on the observed
+    points, floored at 0.05, and sorts again: the same grasps, best first."""
+    from dyngrasp.config import PerceptionConfig
+    from dyngrasp.perception.detector import GraspDetector
+
+    cloud, colors = fish_on_floor()
+    found = {}
+    for check in (False, True):
+        cfg = PerceptionConfig(learned=LearnedDetectorConfig(friction_check=check, association_weights=None))
+        found[check], _ = GraspDetector(cfg, "learned").get_grasp(cloud, colors)
+    plain, checked = found[False], found[True]
+    assert len(checked) == len(plain) >= 2
+    assert (np.diff(checked.scores) <= 1e-9).all()
+    key = lambda gg: np.lexsort(gg.translations.T)   # noqa: E731
+    a, b = plain[key(plain)], checked[key(checked)]
+    assert np.allclose(a.translations, b.translations)
+    ratio = b.scores / a.scores
+    assert ((ratio >= 0.05 - 1e-6) & (ratio <= 1.1 + 1e-6)).all() and not np.allclose(ratio, 1.0)
 
 
 def test_bad_inputs_are_clear_errors():
