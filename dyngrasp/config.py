@@ -386,10 +386,16 @@ class LearnedDetectorConfig(_Section):
     stable_score: bool = Field(True, description=(
         "Rank by score x (1 - stable score) (the paper); False: by the score alone (ablation)."))
     top_k: int = Field(100, ge=1, le=1000, description="Grasps kept after NMS (paper: top 100).")
-    friction_check: bool = Field(True, description=(
+    friction_check: bool = Field(False, description=(
         "After post-processing, multiply each grasp's score by (1.1 - mu), mu its force-closure "
         "friction on the observed points (the analytic detector's test), and rank again; a grasp "
-        "that fails goes last. False: the network's ranking alone (ablation)."))
+        "that fails goes last. For picking from piles (top-1 80% -> 85% on 400 bins); off by "
+        "default because fish tracking lost accuracy with it (docs/benchmarks.md, session 14)."))
+    shadow_check: bool = Field(False, description=(
+        "With collision detection, also drop grasps with a finger behind an observed point "
+        "(along the camera's ray) that is not between the pads: inside a neighbour the single "
+        "view shows only the top of. For piles (with friction_check, top-1 +1 point on 400 bins); "
+        "off by default because fish catching lost by it (docs/benchmarks.md, session 14)."))
     threads: int = Field(2, ge=1, le=64, description="torch CPU threads.")
     association_weights: str | None = Field("weights/association_v1.pt", description=(
         "The temporal association module's checkpoint: its feature vectors become each "

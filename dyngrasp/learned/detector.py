@@ -161,6 +161,8 @@ class LearnedDetector:
         self.last_timing_ms["nms"] = 1e3 * (t3 - t2)
         tree, cloud = cKDTree(points), points.astype(np.float64)
         ok, gg = self.postprocess.keep_mask(gg, cloud, tree, collision_detection)
+        if cfg.shadow_check and collision_detection:
+            ok &= ~self.postprocess.fingers_in_shadow(gg, cloud)
         gg, seed_rows, grasp_rows = gg[ok], seed_rows[ok], grasp_rows[ok]
         if cfg.friction_check and len(gg):
             # The network's score x the label's (1.1 - mu) on what the camera saw: the score

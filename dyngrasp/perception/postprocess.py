@@ -16,6 +16,25 @@ from dyngrasp.labels.object_labels import reach_m, run_kernel
 from dyngrasp.perception.normals import estimate_normals
 
 
+SHADOW_CELL = 0.008        # ray bins, in x/z and y/z: ~3 mm at 35 cm
+SHADOW_MARGIN_M = 0.005    # behind the observed point by more than this
+SHADOW_SAMPLES = (6, 3)    # points along each finger's length and height
+
+
+def _ray_cell(points: np.ndarray) -> np.ndarray:
+    """(N,) one integer per camera ray bin of each point."""
+    c = np.floor(points[:, :2] / points[:, 2:3] / SHADOW_CELL).astype(np.int64)
+    return c[:, 0] * 1_000_003 + c[:, 1]
+
+
+def _nearest_per_ray(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Sorted ray bins that hold points, and the index of the nearest point in each."""
+    key = _ray_cell(points)
+    order = np.lexsort((points[:, 2], key))
+    first = np.r_[True, key[order][1:] != key[order][:-1]]
+    return key[order][first], order[first]
+
+
 class PostProcessor:
     """Centres grasps and drops the ones whose gripper would hit the observed points."""
 
@@ -71,6 +90,33 @@ class PostProcessor:
                               per_origin=True, check_collision=False, tree=tree,
                               contact_band_m=contact_band_m)
         return mu[np.arange(len(gg)), 0, which]
+
+    def fingers_in_shadow(self, gg: GraspGroup, points: np.ndarray) -> np.ndarray:
+        """(G,) True where part of a finger lies behind an observed point (seen along the
+        camera's ray) that is not between the pads: inside something whose top alone the camera
+        saw, a neighbour the single view hides (the judge's most common failure, session 14)."""
+        if len(gg) == 0 or len(points) == 0:
+            return np.zeros(len(gg), bool)
+        points = np.asarray(points, dtype=np.float64)
+        cells, front = _nearest_per_ray(points)
+        g = self.gripper
+        grid = np.stack(np.meshgrid(np.linspace(0, 1, SHADOW_SAMPLES[0]), [-1.0, 1.0],
+                                    np.linspace(-0.5, 0.5, SHADOW_SAMPLES[1]), indexing="ij"), -1).reshape(-1, 3)
+        d, w = gg.depths[:, None], gg.widths[:, None]
+        # Finger centre lines in each grasp's frame (x approach, y closing, z height), (G, S, 3).
+        local = np.stack([d - g.finger_length_m * (1 - grid[None, :, 0]),
+                          grid[None, :, 1] * (w / 2 + g.finger_width_m / 2),
+                          np.broadcast_to(grid[None, :, 2] * g.height_m, (len(gg), len(grid)))], -1)
+        R, t = gg.rotation_matrices, gg.translations
+        samples = np.einsum("gij,gsj->gsi", R, local) + t[:, None]
+        key = _ray_cell(samples.reshape(-1, 3))
+        at = np.minimum(np.searchsorted(cells, key), len(cells) - 1)
+        seen = (cells[at] == key).reshape(samples.shape[:2])
+        q = points[front[at]].reshape(samples.shape)
+        behind = seen & (q[..., 2] < samples[..., 2] - SHADOW_MARGIN_M)
+        q_local = np.einsum("gji,gsj->gsi", R, q - t[:, None])   # the occluder in the grasp frame
+        between = (np.abs(q_local[..., 1]) < w / 2) & (q_local[..., 0] <= d)
+        return (behind & ~between).any(axis=1)
 
     def __call__(self, gg: GraspGroup, points: np.ndarray, tree: cKDTree | None = None) -> GraspGroup:
         keep, centred = self.keep_mask(gg, points, tree)

@@ -105,3 +105,31 @@ def test_friction_on_the_observed_points_follows_the_closing_axis():
     assert np.allclose(mu, np.tan(yaws), atol=0.02)
     far = GraspGroup.from_poses(np.array([make_T(np.eye(3), np.array([0.0, 0.0, 0.9]))]), [0.5], [0.04], [0.02])
     assert np.isinf(PostProcessor().friction(far, cloud, cKDTree(cloud))).all()
+
+
+def test_a_finger_in_a_neighbours_shadow_is_found_where_the_boxes_see_nothing():
+    """Camera frame, a top-down grasp 10 cm off the optical axis: a neighbour's top 7 cm nearer
+    the camera hides the space one finger goes to. The 3-box check (observed points only)
+    keeps the grasp; the shadow test does not. The target's own points over a finger (between
+    the pads) cast no such shadow."""
+    from scipy.spatial import cKDTree
+
+    from dyngrasp.geometry import make_T
+    from dyngrasp.grasp import GraspGroup
+    from dyngrasp.perception.postprocess import PostProcessor
+
+    R = np.column_stack([[0, 0, 1.0], [0, 1.0, 0], [-1.0, 0, 0]])   # approach along camera z
+    gg = GraspGroup.from_poses(np.array([make_T(R, np.array([0.05, -0.1, 0.35]))]), [0.5], [0.04], [0.02])
+    x, y = np.meshgrid(np.linspace(0.035, 0.065, 16), np.linspace(-0.11, -0.09, 11))
+    target = np.column_stack([x.ravel(), y.ravel(), np.full(x.size, 0.35)])
+    pp = PostProcessor(neighbours=1024)
+    assert not pp.fingers_in_shadow(gg, target).any()
+    x, y = np.meshgrid(np.linspace(0.03, 0.045, 8), np.linspace(-0.062, -0.05, 7))
+    lid = np.column_stack([x.ravel(), y.ravel(), np.full(x.size, 0.2775)])
+    cloud = np.vstack([target, lid])
+    assert pp.keep_mask(gg, cloud, cKDTree(cloud))[0].all()
+    assert pp.fingers_in_shadow(gg, cloud).all()
+    x, y = np.meshgrid(np.linspace(0.035, 0.065, 16), np.linspace(-0.118, -0.107, 6))
+    own_top = np.column_stack([x.ravel(), y.ravel(), np.full(x.size, 0.32)])
+    assert not pp.fingers_in_shadow(gg, np.vstack([target, own_top])).any()
+    assert not pp.fingers_in_shadow(GraspGroup(), cloud).any()
