@@ -109,9 +109,10 @@ class PostProcessor:
                           np.broadcast_to(grid[None, :, 2] * g.height_m, (len(gg), len(grid)))], -1)
         R, t = gg.rotation_matrices, gg.translations
         samples = np.einsum("gij,gsj->gsi", R, local) + t[:, None]
-        key = _ray_cell(samples.reshape(-1, 3))
+        ahead = samples[..., 2] > 0   # a sample behind the camera is on no ray of it
+        key = _ray_cell(np.where(ahead[..., None], samples, [0.0, 0.0, 1.0]).reshape(-1, 3))
         at = np.minimum(np.searchsorted(cells, key), len(cells) - 1)
-        seen = (cells[at] == key).reshape(samples.shape[:2])
+        seen = (cells[at] == key).reshape(samples.shape[:2]) & ahead
         q = points[front[at]].reshape(samples.shape)
         behind = seen & (q[..., 2] < samples[..., 2] - SHADOW_MARGIN_M)
         q_local = np.einsum("gji,gsj->gsi", R, q - t[:, None])   # the occluder in the grasp frame

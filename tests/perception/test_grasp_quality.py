@@ -133,3 +133,6 @@ def test_a_finger_in_a_neighbours_shadow_is_found_where_the_boxes_see_nothing():
     own_top = np.column_stack([x.ravel(), y.ravel(), np.full(x.size, 0.32)])
     assert not pp.fingers_in_shadow(gg, np.vstack([target, own_top])).any()
     assert not pp.fingers_in_shadow(GraspGroup(), cloud).any()
+    behind_camera = GraspGroup.from_poses(np.array([make_T(R, np.array([0.05, -0.1, -0.02]))]),
+                                          [0.5], [0.04], [0.02])
+    assert not pp.fingers_in_shadow(behind_camera, cloud).any()
