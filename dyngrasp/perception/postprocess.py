@@ -19,6 +19,10 @@ from dyngrasp.perception.normals import estimate_normals
 SHADOW_CELL = 0.008        # ray bins, in x/z and y/z: ~3 mm at 35 cm
 SHADOW_MARGIN_M = 0.005    # behind the observed point by more than this
 SHADOW_SAMPLES = (6, 3)    # points along each finger's length and height
+# Per sample: share of the finger's length from its top, side (-1, +1), share of its height.
+_FINGER_GRID = np.stack(np.meshgrid(np.linspace(0, 1, SHADOW_SAMPLES[0]), [-1.0, 1.0],
+                                    np.linspace(-0.5, 0.5, SHADOW_SAMPLES[1]), indexing="ij"),
+                        -1).reshape(-1, 3)
 
 
 def _ray_cell(points: np.ndarray) -> np.ndarray:
@@ -55,15 +59,8 @@ class PostProcessor:
             return np.zeros(0, bool), out
         points = np.asarray(points, dtype=np.float64)
         # Normals only score force closure, which the detector already did: zeros skip it.
-        depths, which = np.unique(gg.depths.astype(float), return_inverse=True)
-        mu, width, shift = run_kernel(points, np.zeros_like(points), None, gg.translations,
-                                      gg.rotation_matrices[:, None], depths,
-                                      self.neighbours, self.gripper, self.min_points,
-                                      per_origin=True, check_collision=collision_detection,
-                                      tree=tree)
-        # One rotation per grasp, the detector's few depths for each: take its own.
-        i = np.arange(len(gg))
-        mu, width, shift = mu[i, 0, which], width[i, 0, which], shift[i, 0, which]
+        mu, width, shift = self._each_as_it_stands(gg, points, np.zeros_like(points), tree,
+                                                   check_collision=collision_detection)
         keep = np.isfinite(mu)
         arr = out.grasp_group_array
         arr[keep, 13:16] += gg.rotation_matrices[keep][:, :, 1] * shift[keep, None]
@@ -84,12 +81,22 @@ class PostProcessor:
         normals = np.zeros_like(points)
         if len(near):
             normals[near] = estimate_normals(points[near], normal_neighbours)
+        return self._each_as_it_stands(gg, points, normals, tree, check_collision=False,
+                                       contact_band_m=contact_band_m)[0]
+
+    def _each_as_it_stands(self, gg: GraspGroup, points: np.ndarray, normals: np.ndarray,
+                           tree: cKDTree | None, check_collision: bool,
+                           contact_band_m: float = 0.0) -> tuple[np.ndarray, ...]:
+        """mu, width, shift (G,) of each grasp at its own rotation and depth (the kernel
+        evaluates every depth the group uses; each grasp takes its own)."""
         depths, which = np.unique(gg.depths.astype(float), return_inverse=True)
-        mu, _, _ = run_kernel(points, normals, None, gg.translations, gg.rotation_matrices[:, None],
-                              depths, self.neighbours, self.gripper, self.min_points,
-                              per_origin=True, check_collision=False, tree=tree,
-                              contact_band_m=contact_band_m)
-        return mu[np.arange(len(gg)), 0, which]
+        mu, width, shift = run_kernel(points, normals, None, gg.translations,
+                                      gg.rotation_matrices[:, None], depths, self.neighbours,
+                                      self.gripper, self.min_points, per_origin=True,
+                                      check_collision=check_collision, tree=tree,
+                                      contact_band_m=contact_band_m)
+        i = np.arange(len(gg))
+        return mu[i, 0, which], width[i, 0, which], shift[i, 0, which]
 
     def fingers_in_shadow(self, gg: GraspGroup, points: np.ndarray) -> np.ndarray:
         """(G,) True where part of a finger lies behind an observed point (seen along the
@@ -100,8 +107,7 @@ class PostProcessor:
         points = np.asarray(points, dtype=np.float64)
         cells, front = _nearest_per_ray(points)
         g = self.gripper
-        grid = np.stack(np.meshgrid(np.linspace(0, 1, SHADOW_SAMPLES[0]), [-1.0, 1.0],
-                                    np.linspace(-0.5, 0.5, SHADOW_SAMPLES[1]), indexing="ij"), -1).reshape(-1, 3)
+        grid = _FINGER_GRID
         d, w = gg.depths[:, None], gg.widths[:, None]
         # Finger centre lines in each grasp's frame (x approach, y closing, z height), (G, S, 3).
         local = np.stack([d - g.finger_length_m * (1 - grid[None, :, 0]),
