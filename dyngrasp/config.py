@@ -389,13 +389,22 @@ class LearnedDetectorConfig(_Section):
     friction_check: bool = Field(False, description=(
         "After post-processing, multiply each grasp's score by (1.1 - mu), mu its force-closure "
         "friction on the observed points (the analytic detector's test), and rank again; a grasp "
-        "that fails goes last. For picking from piles (top-1 80% -> 85% on 400 bins); off by "
-        "default because fish tracking lost accuracy with it (docs/benchmarks.md, session 14)."))
+        "that fails goes last. For picking from piles (top-1 80% -> 85% on 400 bins; on in "
+        "configs/bin_picking.yaml); off by default because fish tracking lost accuracy with it "
+        "(docs/benchmarks.md, session 14)."))
     shadow_check: bool = Field(False, description=(
         "With collision detection, also drop grasps with a finger behind an observed point "
         "(along the camera's ray) that is not between the pads: inside a neighbour the single "
         "view shows only the top of. For piles (with friction_check, top-1 +1 point on 400 bins); "
-        "off by default because fish catching lost by it (docs/benchmarks.md, session 14)."))
+        "on in configs/bin_picking.yaml; off by default because fish catching lost by it "
+        "(docs/benchmarks.md, session 14)."))
+    half_turn_average: bool = Field(False, description=(
+        "Run the network a second time on the cloud turned half a turn about the optical axis "
+        "and average the two passes' grasp scores, widths and stable scores (test-time "
+        "augmentation; the seeds, views and association features stay the first pass's). "
+        "With friction_check, top-1 85% -> 88% on 400 bins; costs one more network pass "
+        "(~18 ms a tank frame) and fish tracking lost by it, so it is on in "
+        "configs/bin_picking.yaml and off by default (docs/learned.md)."))
     threads: int = Field(2, ge=1, le=64, description="torch CPU threads.")
     association_weights: str | None = Field("weights/association_v1.pt", description=(
         "The temporal association module's checkpoint: its feature vectors become each "

@@ -28,6 +28,9 @@ MIN_POINTS = 16
 POSTPROCESS_NEIGHBOURS = 1024   # cloud points within reach the post-processing looks at (as analytic's)
 COLOR_POINTS = 16   # the paper's K: points of each grasp's colour group
 FRICTION_FLOOR = 0.05   # the friction check's factor for a grasp that fails it: last, not gone
+# Half a turn about the optical axis (camera frame): the raster maps onto itself (its principal
+# point is the image centre) and every grasp's angle keeps its index (`grasp_rotations`).
+HALF_TURN = np.array([-1.0, -1.0, 1.0])
 
 
 def decode(scores: np.ndarray, widths: np.ndarray, stable: np.ndarray, approaches: np.ndarray,
@@ -146,6 +149,16 @@ class LearnedDetector:
                 views[:, ~inside] = -np.inf
             approaches = -self.templates[views.argmax(axis=1)]
             scores, widths, stable, _, hidden = grasp_head(self.net, enc, seeds, approaches)
+            if cfg.half_turn_average:
+                # The 2D backbone is not equivariant to the turn, so the second pass is a second
+                # opinion; averaging them steadies the score head, the least-trained part.
+                tt = time.perf_counter()
+                turned = encode(self.net, self.camera, points * HALF_TURN.astype(points.dtype), colors)
+                s2, w2, st2, _, _ = grasp_head(self.net, turned, seeds, approaches * HALF_TURN)
+                scores, widths, stable = (scores + s2) / 2, (widths + w2) / 2, (stable + st2) / 2
+                turn_ms = 1e3 * (time.perf_counter() - tt)   # counted as network time
+                self.last_timing_ms["network"] += turn_ms
+                t1 += turn_ms / 1e3
         stable = torch.sigmoid(stable).numpy() if cfg.stable_score else np.zeros(stable.shape)
         gg, which = decode(scores.numpy(), widths.numpy(), stable, approaches,
                            points[seeds].astype(float), self.depths, self.gripper.height_m,

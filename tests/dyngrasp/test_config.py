@@ -15,6 +15,13 @@ def test_shipped_config_loads():
     assert isinstance(load_config("configs/cell.yaml"), CellConfig)
 
 
+def test_the_bin_picking_preset_turns_on_the_three_pile_checks():
+    learned = load_config("configs/bin_picking.yaml").perception.learned
+    assert learned.friction_check and learned.shadow_check and learned.half_turn_average
+    defaults = CellConfig().perception.learned
+    assert not (defaults.friction_check or defaults.shadow_check or defaults.half_turn_average)
+
+
 def test_unknown_field_names_file_and_field(tmp_path):
     path = tmp_path / "bad.yaml"
     path.write_text("servo:\n  max_jerks: 3\n")

@@ -197,6 +197,43 @@ def test_the_friction_check_reranks_the_same_grasps():
     assert ((ratio >= 0.05 - 1e-6) & (ratio <= 1.1 + 1e-6)).all() and not np.allclose(ratio, 1.0)
 
 
+def test_half_a_turn_maps_the_raster_and_the_grasp_angles_onto_themselves():
+    """What half_turn_average relies on: the turned cloud's pixels are the image's own turned
+    half a turn, and each turned approach's grasp angle k is angle k turned (the same grasp:
+    closing and height axes both flip)."""
+    from dyngrasp.learned.detector import HALF_TURN
+
+    cam = VirtualCamera()
+    rng = np.random.default_rng(0)
+    pts = np.column_stack([rng.uniform(-0.1, 0.1, (50, 2)), rng.uniform(0.2, 0.5, 50)])
+    uv, uv_turned = cam.project(pts), cam.project(pts * HALF_TURN)
+    assert np.allclose(uv_turned, [cam.width, cam.height] - uv)
+    approaches = rng.normal(size=(40, 3))
+    approaches[:5] = [[1.0, 0.0, 0.0], [-0.95, 0.1, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.6, 0.0, 0.8]]
+    R, R_turned = grasp_rotations(approaches, 12), grasp_rotations(approaches * HALF_TURN, 12)
+    turn = np.diag(HALF_TURN)
+    assert np.allclose(R_turned, turn @ R @ np.diag([1.0, -1.0, -1.0]))
+
+
+def test_half_turn_average_scores_the_same_seeds_twice():
+    """With half_turn_average the detector still finds grasps on the fish, best first, and
+    deterministically; the second pass moves the scores."""
+    from dyngrasp.config import PerceptionConfig
+    from dyngrasp.perception.detector import GraspDetector
+
+    cloud, colors = fish_on_floor()
+    found = {}
+    for turn in (False, True, True):
+        cfg = PerceptionConfig(learned=LearnedDetectorConfig(half_turn_average=turn, association_weights=None))
+        found.setdefault(turn, []).append(GraspDetector(cfg, "learned").get_grasp(cloud, colors)[0])
+    plain, (a, b) = found[False][0], found[True]
+    assert len(a) >= 2 and (np.diff(a.scores) <= 1e-9).all()
+    assert np.array_equal(a.grasp_group_array, b.grasp_group_array)
+    d = np.linalg.norm(a.translations[:, None] - fish_cloud()[None], axis=2).min(axis=1)
+    assert (d < 0.02).all()
+    assert not (len(a) == len(plain) and np.allclose(a.scores, plain.scores))
+
+
 def test_bad_inputs_are_clear_errors():
     det = LearnedDetector(net=GeometryNet(NetworkShape()))
     with pytest.raises(PerceptionInputError, match="NaN"):

@@ -1,0 +1,9 @@
+# Picking from a pile with the learned detector (`dyngrasp eval grasps --config
+# configs/bin_picking.yaml`): three checks the fish tank does without. On 400 bins (seeds
+# 0-19) the first grasp holds in 88.5% of bins against 80.0% with the defaults; each check
+# and its cost are in docs/learned.md ("Picking from a pile") and docs/benchmarks.md.
+perception:
+  learned:
+    friction_check: true      # score x (1.1 - mu) on the observed points
+    shadow_check: true        # no finger inside what the view shows only the top of
+    half_turn_average: true   # a second network pass on the cloud turned half a turn
