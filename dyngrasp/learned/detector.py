@@ -149,16 +149,16 @@ class LearnedDetector:
                 views[:, ~inside] = -np.inf
             approaches = -self.templates[views.argmax(axis=1)]
             scores, widths, stable, _, hidden = grasp_head(self.net, enc, seeds, approaches)
+            turn_s = 0.0   # the second pass counts as network time
             if cfg.half_turn_average:
-                # The 2D backbone is not equivariant to the turn, so the second pass is a second
-                # opinion; averaging them steadies the score head, the least-trained part.
+                # The 2D backbone is not equivariant to the turn: the second pass is a second
+                # opinion on the same grasps, and the mean of the two ranked bins better.
                 tt = time.perf_counter()
                 turned = encode(self.net, self.camera, points * HALF_TURN.astype(points.dtype), colors)
                 s2, w2, st2, _, _ = grasp_head(self.net, turned, seeds, approaches * HALF_TURN)
                 scores, widths, stable = (scores + s2) / 2, (widths + w2) / 2, (stable + st2) / 2
-                turn_ms = 1e3 * (time.perf_counter() - tt)   # counted as network time
-                self.last_timing_ms["network"] += turn_ms
-                t1 += turn_ms / 1e3
+                turn_s = time.perf_counter() - tt
+                self.last_timing_ms["network"] += 1e3 * turn_s
         stable = torch.sigmoid(stable).numpy() if cfg.stable_score else np.zeros(stable.shape)
         gg, which = decode(scores.numpy(), widths.numpy(), stable, approaches,
                            points[seeds].astype(float), self.depths, self.gripper.height_m,
@@ -166,7 +166,7 @@ class LearnedDetector:
         seed_rows, grasp_rows = seed_feats.numpy()[which], hidden.numpy()[which]
         self.last_candidates = len(gg)
         t2 = time.perf_counter()
-        self.last_timing_ms["views_grasps"] = 1e3 * (t2 - t1)
+        self.last_timing_ms["views_grasps"] = 1e3 * (t2 - t1 - turn_s)
         order = np.argsort(-gg.scores, kind="stable") if dense_grasp else \
             gg.nms_indices(max_keep=cfg.top_k if max_grasps == -1 else max_grasps)   # best first
         gg, seed_rows, grasp_rows = gg[order], seed_rows[order], grasp_rows[order]
