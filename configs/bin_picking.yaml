@@ -1,5 +1,5 @@
 # Picking from a pile with the learned detector (`dyngrasp eval grasps --config
-# configs/bin_picking.yaml`): three checks the fish tank does without. On 400 bins (seeds
+# configs/bin_picking.yaml`): three options the fish tank does without. On 400 bins (seeds
 # 0-19) the first grasp holds in 88.5% of bins against 80.0% with the defaults; each check
 # and its cost are in docs/learned.md ("Picking from a pile") and docs/benchmarks.md.
 perception:

@@ -15,7 +15,7 @@ def test_shipped_config_loads():
     assert isinstance(load_config("configs/cell.yaml"), CellConfig)
 
 
-def test_the_bin_picking_preset_turns_on_the_three_pile_checks():
+def test_the_bin_picking_preset_turns_on_the_three_pile_options():
     learned = load_config("configs/bin_picking.yaml").perception.learned
     assert learned.friction_check and learned.shadow_check and learned.half_turn_average
     defaults = CellConfig().perception.learned

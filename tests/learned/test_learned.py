@@ -215,7 +215,7 @@ def test_half_a_turn_maps_the_raster_and_the_grasp_angles_onto_themselves():
     assert np.allclose(R_turned, turn @ R @ np.diag([1.0, -1.0, -1.0]))
 
 
-def test_half_turn_average_scores_the_same_seeds_twice():
+def test_half_turn_average_keeps_grasps_on_the_fish_and_moves_their_scores():
     """With half_turn_average the detector still finds grasps on the fish, best first, and
     deterministically; the second pass moves the scores."""
     from dyngrasp.config import PerceptionConfig
