@@ -182,8 +182,7 @@ class LearnedDetector:
             # head is the least trained part (model card), and the observed surface still
             # tells a slipping grasp from a holding one.
             mu = self.postprocess.friction(gg, cloud, tree)
-            quality = np.where(np.isfinite(mu), np.clip(1.1 - mu, FRICTION_FLOOR, 1.1), FRICTION_FLOOR)
-            gg.grasp_group_array[:, 0] *= quality
+            gg.grasp_group_array[:, 0] *= np.clip(1.1 - mu, FRICTION_FLOOR, 1.1)   # inf: the floor
             order = np.argsort(-gg.scores, kind="stable")
             gg, seed_rows, grasp_rows = gg[order], seed_rows[order], grasp_rows[order]
         t4 = time.perf_counter()

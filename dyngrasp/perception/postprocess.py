@@ -10,12 +10,13 @@ import time
 import numpy as np
 from scipy.spatial import cKDTree
 
-from dyngrasp.config import GripperGeometryConfig
+from dyngrasp.config import AnalyticDetectorConfig, GripperGeometryConfig
 from dyngrasp.grasp import GraspGroup
 from dyngrasp.labels.object_labels import reach_m, run_kernel
 from dyngrasp.perception.normals import estimate_normals
 
 
+_ANALYTIC = AnalyticDetectorConfig()   # the force-closure test `friction` repeats, as configured by default
 SHADOW_CELL = 0.008        # ray bins, in x/z and y/z: ~3 mm at 35 cm
 SHADOW_MARGIN_M = 0.005    # behind the observed point by more than this
 SHADOW_SAMPLES = (6, 3)    # points along each finger's length and height
@@ -69,7 +70,8 @@ class PostProcessor:
         return keep, out
 
     def friction(self, gg: GraspGroup, points: np.ndarray, tree: cKDTree,
-                 normal_neighbours: int = 12, contact_band_m: float = 0.004) -> np.ndarray:
+                 normal_neighbours: int = _ANALYTIC.normal_neighbours,
+                 contact_band_m: float = _ANALYTIC.contact_band_m) -> np.ndarray:
         """(G,) force-closure mu of each grasp as it stands, on the observed points (inf:
         nothing to close on), with normals estimated on the points within the grasps' reach
         only (the analytic detector's test and defaults)."""
