@@ -29,7 +29,8 @@ class SequenceSpec:
     """One sequence: crossing puts two identical fish on crossing courses under the camera.
     The gripper points straight down, its TCP tcp_height_m above the water, then moves
     linearly to end_height_m (None: stays), as on an approach; the wrist camera looks
-    where the TCP points, from its mount."""
+    where the TCP points, from its mount. The other fish of a crossing start at the tank's
+    far ends; with others_idle they stay there (else they swim in after a few seconds)."""
 
     seed: int
     crossing: bool
@@ -37,6 +38,7 @@ class SequenceSpec:
     rate_hz: float = 10.0
     tcp_height_m: float = 0.3
     end_height_m: float | None = None
+    others_idle: bool = False   # crossing: the other fish hold still at the tank's far ends
 
 
 @dataclass(frozen=True)
@@ -109,6 +111,9 @@ def fish_sequence(cfg: CellConfig, spec: SequenceSpec) -> Iterator[SequenceFrame
             for i in crossing_pair(cfg):
                 s.yaw_des[i], s.speed_des[i] = poses[i][1], rng.uniform(0.5, 0.8) * vmax
                 s.next_change_s[i] = 0.2 / s.speed_des[i] + 0.3
+            if spec.others_idle:
+                others = np.setdiff1d(np.arange(s.n), crossing_pair(cfg))
+                s.speed_des[others], s.next_change_s[others] = 0.0, np.inf
         steps = max(1, round(1.0 / (spec.rate_hz * tank.dt_s)))
         n = int(round(spec.duration_s * spec.rate_hz))
         for k in range(n):

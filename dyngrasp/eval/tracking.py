@@ -133,7 +133,8 @@ def run_tracking(cfg: CellConfig, sequences: int, seed: int, duration_s: float,
         crossing = bool(k % 2)
         # The others: an approach, the gripper going down from 30 to 5 cm above the water.
         spec = SequenceSpec(seed * 1000 + k, crossing=crossing, duration_s=duration_s,
-                            end_height_m=None if crossing else APPROACH_END_M)
+                            end_height_m=None if crossing else APPROACH_END_M,
+                            others_idle=crossing)
         scorers = {t: _Scorer(cells[t], robot, scores[t], spec.crossing) for t in trackers}
         stamp = 0.0
         for sf in fish_sequence(cfg, spec):
