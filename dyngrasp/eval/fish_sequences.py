@@ -108,11 +108,12 @@ def fish_sequence(cfg: CellConfig, spec: SequenceSpec) -> Iterator[SequenceFrame
         tank.step(1)
         if spec.crossing:   # hold both courses until they have crossed
             s, vmax = tank.school, cfg.sim.fish.max_speed_mps * cfg.sim.fish.speed_scale
-            for i in crossing_pair(cfg):
+            pair = crossing_pair(cfg)
+            for i in pair:
                 s.yaw_des[i], s.speed_des[i] = poses[i][1], rng.uniform(0.5, 0.8) * vmax
                 s.next_change_s[i] = 0.2 / s.speed_des[i] + 0.3
-            if spec.others_idle:
-                others = np.setdiff1d(np.arange(s.n), crossing_pair(cfg))
+            if spec.others_idle:   # no thrust and no new course: depth and keel still held
+                others = np.setdiff1d(np.arange(s.n), pair)
                 s.speed_des[others], s.next_change_s[others] = 0.0, np.inf
         steps = max(1, round(1.0 / (spec.rate_hz * tank.dt_s)))
         n = int(round(spec.duration_s * spec.rate_hz))
