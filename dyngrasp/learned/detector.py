@@ -5,6 +5,7 @@ AnyGrasp SDK's `get_grasp`; the same call shape as `AnalyticDetector`."""
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -62,6 +63,7 @@ class LearnedDetector:
         feature vectors."""
         self.cfg = cfg or LearnedDetectorConfig()
         self.gripper = gripper or GripperGeometryConfig()
+        net_given = net is not None
         if net is None:
             net, self.meta = load_weights(self.cfg.weights)
         else:
@@ -75,6 +77,14 @@ class LearnedDetector:
                                   f"{embedder.shape.seed_features} + {embedder.shape.grasp_features} "
                                   f"features, the geometry module gives {self.net.shape.point_features}"
                                   f" + {self.grasp_features}")
+        trained_on = (embedder.meta.get("recipe") or {}).get("geometry_weights") if embedder else None
+        if trained_on and not net_given and Path(trained_on).name != Path(self.cfg.weights).name:
+            # Same shapes, other features: the association network would compare noise.
+            raise CheckpointError(
+                f"{self.cfg.association_weights}: trained on the features of {trained_on}, but "
+                f"perception.learned.weights is {self.cfg.weights}; set "
+                f"perception.learned.association_weights: null, or train the association module "
+                f"on these weights (dyngrasp train association)")
         # A network handed in without a card uses the label recipe's depths.
         self.depths = np.asarray(self.meta.get("depths_m", LabelConfig().depths_m), float)
         if len(self.depths) != self.net.shape.depths:

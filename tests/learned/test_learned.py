@@ -271,3 +271,18 @@ def test_a_few_training_steps_lower_the_loss(tiny_data, tmp_path):
     start, _ = load_weights(tmp_path / "tuned.pt")
     for a, b in zip(net.parameters(), start.parameters()):   # (norm statistics do move)
         assert torch.allclose(a, b, atol=1e-6)
+
+
+def test_association_weights_of_other_geometry_weights_are_refused():
+    """association_v1 was trained on geometry_v1's features; the bin-picking weights have the
+    same shapes and other features, so pairing them is an error that names both files."""
+    from dyngrasp.config import PerceptionConfig
+    from dyngrasp.perception.detector import make_detector
+
+    cfg = PerceptionConfig(learned=LearnedDetectorConfig(weights="weights/geometry_v2.pt"))
+    with pytest.raises(CheckpointError, match=r"association_v1\.pt: trained on the features of "
+                                              r"weights/geometry_v1\.pt.*geometry_v2\.pt"):
+        make_detector(cfg, "learned")
+    cfg = PerceptionConfig(learned=LearnedDetectorConfig(weights="weights/geometry_v2.pt",
+                                                         association_weights=None))
+    assert make_detector(cfg, "learned").embedder is None
