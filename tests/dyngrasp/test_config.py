@@ -16,8 +16,11 @@ def test_shipped_config_loads():
 
 
 def test_the_bin_picking_preset_turns_on_the_three_pile_options():
-    learned = load_config("configs/bin_picking.yaml").perception.learned
+    preset = load_config("configs/bin_picking.yaml")
+    learned = preset.perception.learned
+    assert preset.controller.tracker == "nearest"     # no association weights to compare
     assert learned.friction_check and learned.shadow_check and learned.half_turn_average
+    assert learned.weights == "weights/geometry_v2.pt" and learned.association_weights is None
     defaults = CellConfig().perception.learned
     assert not (defaults.friction_check or defaults.shadow_check or defaults.half_turn_average)
 
