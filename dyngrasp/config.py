@@ -239,8 +239,14 @@ class AssociationTrackerConfig(_Section):
 class ControllerConfig(_Section):
     """Algorithm 1 (the paper's dynamic grasping loop); defaults are the paper's numbers."""
 
-    perception: Literal["oracle", "analytic", "learned"] = "oracle"
-    tracker: Literal["nearest", "association"] = "nearest"
+    perception: Literal["oracle", "analytic", "learned"] = Field("learned", description=(
+        "What the controller sees: learned (the trained geometry module on the wrist camera's "
+        "RGB-D, the product), analytic (no training), or oracle (simulator truth: a baseline "
+        "and upper bound, never the product)."))
+    tracker: Literal["nearest", "association"] = Field(None, validate_default=True, description=(
+        "How the target grasp is kept from frame to frame. None: association with learned "
+        "perception and its association_weights (it compares their feature vectors), nearest "
+        "otherwise."))
     predictor: Literal["momentum", "kalman"] = "kalman"
     buffer_size: int = Field(10, ge=2, le=100, description="Selected grasps kept (paper: 10).")
     pregrasp_distance_m: float = Field(0.035, ge=0, le=0.2, description="d_pregrasp (paper: 3.5 cm).")
@@ -330,6 +336,14 @@ class ControllerConfig(_Section):
         "The filter for camera perception (analytic, learned)."))
     kalman_oracle: KalmanConfig = Field(KalmanConfig(motion="along_axis"), description=(
         "The filter for the oracle baseline."))
+
+    @model_validator(mode="before")
+    @classmethod
+    def _default_tracker(cls, data: Any) -> Any:
+        if isinstance(data, dict) and data.get("tracker") is None:
+            perception = data.get("perception", cls.model_fields["perception"].default)
+            data = {**data, "tracker": "association" if perception == "learned" else "nearest"}
+        return data
 
     @model_validator(mode="after")
     def _tracker_needs_features(self) -> ControllerConfig:
@@ -605,6 +619,24 @@ class CellConfig(_Section):
     controller: ControllerConfig = ControllerConfig()
     perception: PerceptionConfig = PerceptionConfig()
     service: ServiceConfig = ServiceConfig()
+
+    @model_validator(mode="before")
+    @classmethod
+    def _default_tracker(cls, data: Any) -> Any:
+        # Learned perception tracks with association only when it has association weights.
+        ctrl = data.get("controller", {}) if isinstance(data, dict) else None
+        if not isinstance(ctrl, dict) or ctrl.get("tracker") is not None:
+            return data
+        perception = data.get("perception") or {}
+        if isinstance(perception, dict):
+            learned = perception.get("learned") or {}
+            weights = (learned.get("association_weights", "default") if isinstance(learned, dict)
+                       else learned.association_weights)
+        else:
+            weights = perception.learned.association_weights
+        if ctrl.get("perception", "learned") == "learned" and weights is None:
+            return {**data, "controller": {**ctrl, "tracker": "nearest"}}
+        return data
 
     @model_validator(mode="after")
     def _association_has_weights(self) -> CellConfig:

@@ -34,8 +34,8 @@ def test_sim_viewer_without_a_display_is_a_clear_error():
 
 
 def test_association_tracker_without_learned_perception_is_a_clear_error():
-    done = subprocess.run([sys.executable, "-m", "dyngrasp.cli", "eval", "catch", "--tracker",
-                           "association", "--episodes", "1"], capture_output=True, text=True,
+    done = subprocess.run([sys.executable, "-m", "dyngrasp.cli", "eval", "catch", "--perception",
+                           "analytic", "--tracker", "association", "--episodes", "1"], capture_output=True, text=True,
                           timeout=120)
     assert done.returncode == 2
     assert "perception: learned" in done.stderr and "Traceback" not in done.stderr

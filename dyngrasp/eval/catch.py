@@ -167,6 +167,8 @@ def with_overrides(cfg: CellConfig, **kw) -> CellConfig:
     for key in ("count", "speed_scale", "friction"):
         if kw.get(key) is not None:
             fish[key] = kw[key]
+    if kw.get("perception") is not None and kw.get("tracker") is None:
+        ctrl["tracker"] = None     # that perception's default tracker (ControllerConfig.tracker)
     for key in ("perception", "tracker", "predictor"):
         if kw.get(key) is not None:
             ctrl[key] = kw[key]

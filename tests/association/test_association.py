@@ -209,7 +209,9 @@ def test_association_needs_learned_perception_and_its_weights():
     from dyngrasp.exceptions import ConfigError
 
     with pytest.raises(ValueError, match="perception: learned"):
-        ControllerConfig(tracker="association")
+        ControllerConfig(perception="analytic", tracker="association")
+    assert ControllerConfig().tracker == "association"            # learned's default tracker
+    assert ControllerConfig(perception="oracle").tracker == "nearest"
     cell = {"controller": {"perception": "learned", "tracker": "association"},
             "perception": {"learned": {"association_weights": None}}}
     with pytest.raises(ConfigError, match="association_weights"):

@@ -37,7 +37,7 @@ def empty(stamp_s: float) -> PerceptionResult:
     return PerceptionResult(GraspGroup(), np.zeros((0, 3)), int(stamp_s * 1e9), np.eye(4))
 
 
-PAPER = ControllerConfig(approach_cone=0.0, object_centre=False, trigger_min_updates=0,
+PAPER = ControllerConfig(perception="oracle", approach_cone=0.0, object_centre=False, trigger_min_updates=0,
                          trigger_max_innovation_m=None, track_from_ready_m=None,
                          refine_while_grasping=True, grasp_top_down=False)
 # The test grasps (yaw 0) put the TCP at tool yaw pi: the ready pose faces the same way.

@@ -7,7 +7,7 @@ from dyngrasp.eval.catch import run_catch, with_overrides
 
 
 def test_video_has_frames_and_does_not_change_the_run(tmp_path):
-    cfg = with_overrides(CellConfig(), count=1)
+    cfg = with_overrides(CellConfig(), count=1, perception="oracle")
     filmed = run_catch(cfg, 1, 0, 3.0, tmp_path / "a", video=tmp_path / "catch.mp4")
     plain = run_catch(cfg, 1, 0, 3.0, tmp_path / "b")
     for key in ("attempts", "catches", "lost_tracks"):
