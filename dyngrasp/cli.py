@@ -136,13 +136,19 @@ def _eval_grasps(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from dyngrasp.eval.grasps import run_grasps
-    from dyngrasp.eval.reporting import emit
+    from dyngrasp.eval.reporting import emit, progress
+    from dyngrasp.learned.checkpoint import REPO_ROOT
 
-    result = run_grasps(load_config(args.config), args.objects, args.scenes, args.seed,
+    config = args.config or REPO_ROOT / "configs" / "bin_picking.yaml"
+    if args.config is None:
+        progress("eval grasps: the bin-picking preset, configs/bin_picking.yaml (--config "
+                 "configs/cell.yaml: the cell's defaults)")
+    result = run_grasps(load_config(config), args.objects, args.scenes, args.seed,
                         args.detector, args.per_scene, args.scale, clear=not args.top1_only,
                         in_water=args.in_water,
                         report_dir=Path(args.report) if args.report else None,
                         protocol=args.protocol)
+    result["config"] = str(config)
     if not args.json:
         result = {k: v for k, v in result.items() if k != "attempt_log"}
     emit(result, args.json, "dyngrasp eval grasps")
@@ -450,7 +456,8 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="examples:\n  dyngrasp eval grasps --objects procedural --scenes 10 --seed 0 --json\n"
                "  dyngrasp eval grasps --objects ~/meshes --scale 0.001 --scenes 5",
         formatter_class=argparse.RawDescriptionHelpFormatter)
-    gr.add_argument("--config", help="cell config YAML")
+    gr.add_argument("--config", help="cell config YAML (default: configs/bin_picking.yaml, the "
+                    "bin-picking preset; configs/cell.yaml is the cell's defaults)")
     gr.add_argument("--objects", default="procedural",
                     help="'procedural' (held-out shapes) or a folder searched for .obj/.stl meshes")
     gr.add_argument("--scenes", type=int, default=10)

@@ -1,5 +1,6 @@
 """The command line: every command documents an example; clear errors instead of tracebacks."""
 
+import json
 import os
 import shutil
 import subprocess
@@ -65,3 +66,12 @@ def test_sim_viewer_opens_on_a_virtual_display(tmp_path):
     assert done.returncode == 0, done.stderr[-2000:]
     assert "viewer open" in done.stderr and "Traceback" not in done.stderr
     assert (tmp_path / "sim.json").exists()
+
+
+def test_eval_grasps_uses_the_bin_picking_preset_unless_given_a_config():
+    done = subprocess.run([sys.executable, "-m", "dyngrasp.cli", "eval", "grasps", "--detector",
+                           "learned", "--scenes", "1", "--per-scene", "2", "--top1-only", "--json"],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert json.loads(done.stdout.strip().splitlines()[-1])["config"].endswith("configs/bin_picking.yaml")
+    assert "bin-picking preset" in done.stderr
