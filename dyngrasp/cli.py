@@ -137,9 +137,9 @@ def _eval_grasps(args: argparse.Namespace) -> int:
 
     from dyngrasp.eval.grasps import run_grasps
     from dyngrasp.eval.reporting import emit, progress
-    from dyngrasp.learned.checkpoint import REPO_ROOT
+    from dyngrasp.learned.checkpoint import resolve
 
-    config = args.config or REPO_ROOT / "configs" / "bin_picking.yaml"
+    config = args.config or resolve("configs/bin_picking.yaml")
     if args.config is None:
         progress("eval grasps: the bin-picking preset, configs/bin_picking.yaml (--config "
                  "configs/cell.yaml: the cell's defaults)")

@@ -243,7 +243,7 @@ class ControllerConfig(_Section):
         "What the controller sees: learned (the trained geometry module on the wrist camera's "
         "RGB-D, the product), analytic (no training), or oracle (simulator truth: a baseline "
         "and upper bound, never the product)."))
-    tracker: Literal["nearest", "association"] = Field(None, validate_default=True, description=(
+    tracker: Literal["nearest", "association"] = Field(None, description=(
         "How the target grasp is kept from frame to frame. None: association with learned "
         "perception and its association_weights (it compares their feature vectors), nearest "
         "otherwise."))
@@ -624,16 +624,12 @@ class CellConfig(_Section):
     @classmethod
     def _default_tracker(cls, data: Any) -> Any:
         # Learned perception tracks with association only when it has association weights.
-        ctrl = data.get("controller", {}) if isinstance(data, dict) else None
+        ctrl = _field(data, "controller", {})
         if not isinstance(ctrl, dict) or ctrl.get("tracker") is not None:
             return data
-        perception = data.get("perception") or {}
-        if isinstance(perception, dict):
-            learned = perception.get("learned") or {}
-            weights = (learned.get("association_weights", "default") if isinstance(learned, dict)
-                       else learned.association_weights)
-        else:
-            weights = perception.learned.association_weights
+        learned = _field(_field(data, "perception", {}), "learned", {})
+        weights = _field(learned, "association_weights",
+                         LearnedDetectorConfig.model_fields["association_weights"].default)
         if ctrl.get("perception", "learned") == "learned" and weights is None:
             return {**data, "controller": {**ctrl, "tracker": "nearest"}}
         return data
@@ -644,6 +640,13 @@ class CellConfig(_Section):
             raise ValueError("controller.tracker: association needs "
                              "perception.learned.association_weights (the feature vectors it compares)")
         return self
+
+
+def _field(section: Any, name: str, default: Any) -> Any:
+    """A field of a config section given either as a dict (raw input) or as a model."""
+    if isinstance(section, dict):
+        return section.get(name, default)
+    return getattr(section, name, default)
 
 
 def _format_errors(source: str, err: ValidationError) -> str:
