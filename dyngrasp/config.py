@@ -218,6 +218,11 @@ class KalmanConfig(_Section):
     yaw_noise_rad: float = Field(0.06, gt=0)
     gate_chi2: float = Field(16.3, gt=0, description="Mahalanobis^2 gate (chi2, 4 dof, 99.7%).")
     max_gated: int = Field(3, ge=1, description="Consecutive outliers that restart the filter.")
+    speed_noise_mps: float | None = Field(None, gt=0, le=1, description=(
+        "Noise of a speed measurement along the object's axis (m/s), from the motion of the "
+        "ends of its cloud segment seen in two frames (`control/centring.py`). None: speeds "
+        "are not measured, only positions."))
+    speed_gate_chi2: float = Field(9.0, gt=0, description="Mahalanobis^2 gate of a speed (1 dof).")
 
 
 class AssociationTrackerConfig(_Section):
@@ -271,6 +276,9 @@ class ControllerConfig(_Section):
         "With object_source cloud: a segment that the edge of view cuts at one end (a wrist "
         "camera close over a long object) is centred from its seen end and the object's length "
         "in this track's uncut views; its centroid would slide toward the seen end."))
+    speed_max_gap_s: float = Field(0.25, gt=0, le=2, description=(
+        "With a filter's speed_noise_mps: two segments of the tracked object at most this far "
+        "apart in time measure its speed (the ends seen in both)."))
     object_link_m: float = Field(0.03, gt=0, le=0.2, description="Grasps this close are one object.")
     object_radius_m: float = Field(0.06, gt=0, le=0.5, description="An object reaches no farther.")
     wrist_yaw_limit_deg: float = Field(100.0, ge=30, le=175, description=(
@@ -329,10 +337,11 @@ class ControllerConfig(_Section):
     # Camera grasps jitter by centimetres from frame to frame (which grasps of a body the
     # detector returns, their angle bins): smoothed harder than the oracle's exact poses.
     # Fish swim along their bodies (sideways speed ~0): both filters extrapolate along the
-    # tracked axis. A camera's segment centre slides along the body, not across it.
+    # tracked axis. A camera's segment centre slides along the body, not across it, and its
+    # speed is taken from the segment's seen ends (centres alone left it 1-2 cm/s slow).
     kalman: KalmanConfig = Field(KalmanConfig(position_noise_m=0.03, accel_noise=0.3, yaw_noise_rad=0.3,
                                               yaw_accel_noise=0.5, motion="along_axis",
-                                              across_noise_m=0.005), description=(
+                                              across_noise_m=0.005, speed_noise_mps=0.03), description=(
         "The filter for camera perception (analytic, learned)."))
     kalman_oracle: KalmanConfig = Field(KalmanConfig(motion="along_axis"), description=(
         "The filter for the oracle baseline."))

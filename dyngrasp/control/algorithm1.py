@@ -15,7 +15,7 @@ from typing import Callable
 import numpy as np
 
 from dyngrasp.config import ControllerConfig, GripperConfig
-from dyngrasp.control.centring import long_axis_yaw, mean_yaw, object_grasps
+from dyngrasp.control.centring import long_axis_yaw, mean_yaw, object_grasps, seen_end_speed
 from dyngrasp.control.predictors import Prediction, Predictor, unwrap_half_turn
 from dyngrasp.control.safety import WorkspaceBox
 from dyngrasp.control.trackers import Tracker
@@ -143,6 +143,7 @@ class DynamicGraspController:
         self._updates = 0                  # measurements of this track
         self._innovations: deque[float] = deque(maxlen=3)   # their horizontal prediction errors
         self._lengths: deque[float] = deque(maxlen=5)       # its object's length, uncut views
+        self._segment: tuple[float, np.ndarray] | None = None   # (stamp, row) it was last measured on
         self._last_check_s = -np.inf
         self.base_T_tcp_pred: np.ndarray | None = None   # where line 18 last aimed
 
@@ -301,21 +302,32 @@ class DynamicGraspController:
         yaw = tool_yaw(base_T_tcp_from_grasp(self.target, self.target_depth)[:3, :3])
         if first:
             yaw = unwrap_half_turn(yaw, self._yaw_ref)
-        position = self.target[:3, 3]
+        position, speed = self.target[:3, 3], None
         if self.cfg.object_centre:   # the target stays the grasp picked; its object is measured
-            position, axis = self._object_of(grasps, idx, objects)
+            position, axis, segment = self._object_of(grasps, idx, objects)
             self._grasp_offset = self.target[:3, 3] - position   # the grasp rides on its object
             yaw = unwrap_half_turn(axis, yaw)
+            speed = self._segment_speed(stamp_s, segment)
         if expected is not None:
             self._innovations.append(float(np.hypot(*(expected.position[:2] - position[:2]))))
         self._updates += 1
-        self.predictor.update(stamp_s, position, yaw)
+        self.predictor.update(stamp_s, position, yaw, speed)
 
-    def _object_of(self, grasps, idx: int, objects: np.ndarray | None) -> tuple[np.ndarray, float]:
-        """(centre, long-axis yaw) of grasp idx's object, base frame: its cloud segment's (at the
-        grasp's height: the segment is the object's visible top), else the grasps connected to
-        it. A segment centre farther than object_radius_m from the grasp is of objects touching
-        each other (two fish side by side): the grasps measure it then."""
+    def _segment_speed(self, stamp_s: float, segment: np.ndarray | None):
+        """The object's speed along its axis from this segment and the last one it was measured
+        on, when the frames are close enough in time to be the same object's (else None)."""
+        last, self._segment = self._segment, None if segment is None else (stamp_s, segment)
+        if segment is None or last is None or stamp_s - last[0] > self.cfg.speed_max_gap_s:
+            return None
+        return seen_end_speed(last[1], segment, stamp_s - last[0])
+
+    def _object_of(self, grasps, idx: int, objects: np.ndarray | None
+                   ) -> tuple[np.ndarray, float, np.ndarray | None]:
+        """(centre, long-axis yaw, the elongated segment row that measured them or None) of
+        grasp idx's object, base frame: its cloud segment's (at the grasp's height: the segment
+        is the object's visible top), else the grasps connected to it. A segment centre farther
+        than object_radius_m from the grasp is of objects touching each other (two fish side by
+        side): the grasps measure it then."""
         g = grasps.translations[idx]
         segment = None
         if self.cfg.object_source == "cloud" and objects is not None \
@@ -325,14 +337,14 @@ class DynamicGraspController:
             axis = segment[AXIS]
             if np.hypot(*axis[:2]) > 0.5:   # elongated and not standing on end
                 centre = self._seen_centre(segment)
-                return np.array([*centre[:2], g[2]]), float(np.arctan2(axis[1], axis[0]))
+                return np.array([*centre[:2], g[2]]), float(np.arctan2(axis[1], axis[0])), segment
         own = object_grasps(grasps.translations, idx, self.cfg.object_link_m,
                             self.cfg.object_radius_m)
         if segment is not None:   # a round segment: its centre, the grasps' yaw
-            return np.array([*segment[:2], g[2]]), self._grasps_yaw(grasps, own)
+            return np.array([*segment[:2], g[2]]), self._grasps_yaw(grasps, own), None
         axis = long_axis_yaw(grasps.translations[own])
         return grasps.translations[own].mean(axis=0), \
-            self._grasps_yaw(grasps, own) if axis is None else axis
+            self._grasps_yaw(grasps, own) if axis is None else axis, None
 
     def _seen_centre(self, segment: np.ndarray) -> np.ndarray:
         """An elongated segment's centre (base frame): its centroid, or, with one end cut by the

@@ -1,5 +1,5 @@
 """Where and how a tracked grasp is measured on its object: the centre and the mean yaw of
-the grasps around it.
+the grasps around it, and the object's speed from the ends of its cloud segment.
 
 Dense grasps cover a fish from head to tail, and which of them a frame's detector returns
 changes from frame to frame; a single grasp's position then slides along the body and its
@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
+from dyngrasp.perception.object_row import AXIS, CUT, EXTENT, OBJECT_DIM
 from dyngrasp.perception.objects import cluster
 
 
@@ -44,3 +45,27 @@ def long_axis_yaw(translations: np.ndarray, elongation: float = 4.0) -> float | 
     if w[1] < elongation * max(w[0], 1e-12):
         return None
     return float(np.arctan2(v[1, 1], v[0, 1]))
+
+
+def seen_end_speed(previous_row: np.ndarray, row: np.ndarray, dt_s: float) -> tuple[float, np.ndarray] | None:
+    """(speed along the axis (m/s), unit horizontal axis) of an elongated object from two of its
+    cloud segments dt_s apart (object rows, `perception/object_row.py`): the mean motion of the
+    ends seen in both (not cut by the edge of view); None when no end is.
+
+    The segment's centre is a poor velocity sensor: which part of the body is in view changes as
+    the wrist camera moves, and its centroid slides with it (frame to frame, a speed error of
+    3 cm/s median). A seen end is the body's tip and moves with it (1.8 cm/s)."""
+    if dt_s <= 0 or previous_row.shape[-1] < OBJECT_DIM or row.shape[-1] < OBJECT_DIM:
+        return None
+    axis, prev_axis = row[AXIS], previous_row[AXIS]
+    if np.hypot(*axis[:2]) <= 0.5 or np.hypot(*prev_axis[:2]) <= 0.5:
+        return None   # round or standing on end: no tips along a horizontal axis
+    (lo, hi), cut = row[EXTENT], row[CUT] > 0.5
+    if axis @ prev_axis < 0:   # principal axes have no sign: turn this one to match
+        axis, (lo, hi), cut = -axis, (-hi, -lo), cut[::-1]
+    (prev_lo, prev_hi), prev_cut = previous_row[EXTENT], previous_row[CUT] > 0.5
+    unit = axis[:2] / np.linalg.norm(axis[:2])
+    speeds = [float(((row[:3] + s * axis) - (previous_row[:3] + p * prev_axis))[:2] @ unit) / dt_s
+              for s, p, c, pc in ((lo, prev_lo, cut[0], prev_cut[0]), (hi, prev_hi, cut[1], prev_cut[1]))
+              if not c and not pc]
+    return (float(np.mean(speeds)), unit) if speeds else None

@@ -37,8 +37,10 @@ class Predictor(Protocol):
 
     def reset(self) -> None: ...
 
-    def update(self, stamp_s: float, position: np.ndarray, yaw: float) -> bool:
-        """Add an observation; False when it was rejected as an outlier."""
+    def update(self, stamp_s: float, position: np.ndarray, yaw: float,
+               speed: tuple[float, np.ndarray] | None = None) -> bool:
+        """Add an observation; False when it was rejected as an outlier. speed: (m/s, unit
+        horizontal axis), the object's speed along that axis, where it was measured."""
 
     def predict(self, at_s: float) -> Prediction: ...
 
@@ -54,8 +56,9 @@ class MomentumPredictor:
     def reset(self) -> None:
         self.buffer.clear()
 
-    def update(self, stamp_s: float, position: np.ndarray, yaw: float) -> bool:
-        if self.buffer:
+    def update(self, stamp_s: float, position: np.ndarray, yaw: float,
+               speed: tuple[float, np.ndarray] | None = None) -> bool:
+        if self.buffer:   # the paper's predictor has no use for a speed
             yaw = unwrap_half_turn(yaw, self.buffer[-1][2])
         self.buffer.append((stamp_s, np.asarray(position, dtype=float).copy(), yaw))
         return True
@@ -84,6 +87,7 @@ class KalmanPredictor:
         self.stamp_s = 0.0
         self.gated_in_a_row = 0
         self.rejected = 0
+        self.rejected_speeds = 0
 
     def reset(self) -> None:
         self.kf = None
@@ -124,7 +128,8 @@ class KalmanPredictor:
             Q[np.ix_(idx, idx)] = q
         return Q
 
-    def update(self, stamp_s: float, position: np.ndarray, yaw: float) -> bool:
+    def update(self, stamp_s: float, position: np.ndarray, yaw: float,
+               speed: tuple[float, np.ndarray] | None = None) -> bool:
         if self.kf is None:
             self._start(stamp_s, np.append(position, yaw))
             return True
@@ -147,7 +152,22 @@ class KalmanPredictor:
             return False
         self.gated_in_a_row = 0
         kf.update(z)
+        if speed is not None and self.cfg.speed_noise_mps is not None:
+            self._update_speed(*speed)
         return True
+
+    def _update_speed(self, speed_mps: float, axis_xy: np.ndarray) -> None:
+        """A measured speed along a horizontal axis, gated on its own: a tip that merges with
+        a neighbour's for a frame gives a wild one."""
+        kf = self.kf
+        H = np.zeros((1, kf.dim_x))
+        H[0, 4:6] = axis_xy
+        R = np.array([[self.cfg.speed_noise_mps ** 2]])
+        y = speed_mps - float((H @ kf.x)[0])
+        if y * y > self.cfg.speed_gate_chi2 * float((H @ kf.P @ H.T + R)[0, 0]):
+            self.rejected_speeds += 1
+            return
+        kf.update(np.array([speed_mps]), R=R, H=H)
 
     def _R(self, yaw: float) -> np.ndarray:
         """Measurement noise for a measurement at `yaw`: with across_noise_m, the horizontal

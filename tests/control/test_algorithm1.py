@@ -425,7 +425,7 @@ def test_a_segment_cut_by_the_edge_of_view_is_centred_from_its_seen_end():
     c = make_ctrl(cfg)
     fed = []
     update = c.predictor.update
-    c.predictor.update = lambda t, p, yaw: fed.append(np.array(p)) or update(t, p, yaw)
+    c.predictor.update = lambda t, p, yaw, speed=None: fed.append(np.array(p)) or update(t, p, yaw, speed)
     axis = np.array([1.0, 0.0, 0.0])
     grasps = np.array([[0.5, 0.0, -0.2]])
     whole = np.r_[0.5, 0.0, -0.19, axis, -0.05, 0.05, 0.0, 0.0]          # 10 cm, both ends seen

@@ -173,3 +173,19 @@ def test_across_noise_keeps_the_sharp_component():
             off.append(abs((pred.predict(t).position - p)[:2] @ n))
         errs[across] = np.mean(off[15:])
     assert errs[0.003] < 0.5 * errs[None]
+
+
+def test_a_measured_speed_moves_a_filter_its_positions_cannot():
+    """Centres stuck in place (the view slides along a swimming body) and the body's speed
+    measured at 10 cm/s: with speed_noise_mps the filter takes the speed; a wild one is refused."""
+    x = np.array([1.0, 0.0])
+    for noise, expect in ((None, 0.0), (0.03, 0.1)):
+        pred = KalmanPredictor(KalmanConfig(position_noise_m=0.03, accel_noise=0.3, motion="along_axis",
+                                            speed_noise_mps=noise))
+        for k in range(12):
+            pred.update(0.1 * k, np.array([0.5, 0.0, -0.2]), 0.0, (0.1, x))
+        assert pred.predict(1.1).velocity[0] == pytest.approx(expect, abs=0.03)
+    before = pred.predict(1.1).velocity[0]
+    pred.update(1.2, np.array([0.5, 0.0, -0.2]), 0.0, (3.0, x))    # a tip merged with a neighbour's
+    assert pred.rejected_speeds == 1
+    assert pred.predict(1.2).velocity[0] == pytest.approx(before, abs=0.01)
