@@ -442,6 +442,35 @@ def test_a_segment_cut_by_the_edge_of_view_is_centred_from_its_seen_end():
     assert fed[-1] == pytest.approx([0.53, 0.0, -0.2])
 
 
+def test_the_tracked_objects_speed_comes_from_the_ends_seen_in_two_frames():
+    """The predictor is given the object's speed when two segments of the track, close in
+    time, show a tip each: here the body moves 1 cm along x per 0.1 s while the centroid
+    stays put (its front end leaves the view). Not across a gap, nor into a new track."""
+    cfg = PAPER.model_copy(update={"object_centre": True})
+    c = make_ctrl(cfg)
+    speeds = []
+    update = c.predictor.update
+    c.predictor.update = lambda t, p, yaw, speed=None: speeds.append(speed) or update(t, p, yaw, speed)
+    axis = np.array([1.0, 0.0, 0.0])
+    grasps = np.array([[0.5, 0.0, -0.2]])
+
+    def frame(stamp_s, centre_x, lo, hi, front_cut):
+        r = result(grasps, stamp_s)
+        obj = np.r_[centre_x, 0.0, -0.19, axis, lo, hi, 0.0, front_cut]
+        c.on_perception(PerceptionResult(r.grasps, r.features, r.stamp_ns, r.base_T_cam,
+                                         objects=obj[None]), stamp_s, FAR_TCP)
+
+    frame(0.0, 0.50, -0.05, 0.05, 0.0)
+    frame(0.1, 0.50, -0.04, 0.04, 1.0)          # back tip 1 cm on, front cut
+    frame(0.5, 0.50, -0.03, 0.03, 1.0)          # 0.4 s later: too long for one object's motion
+    assert speeds[0] is None and speeds[2] is None
+    speed, unit = speeds[1]
+    assert speed * unit == pytest.approx([0.1, 0.0])
+    c.abort(0.6, "test")
+    frame(0.6, 0.50, -0.05, 0.05, 0.0)          # a new track starts without a speed
+    assert speeds[-1] is None
+
+
 def test_a_new_track_waits_for_a_frame_from_the_ready_pose():
     """After an attempt the TCP is low, its camera sees its own fingers: no track starts from
     there, nor from a frame captured before the TCP got back to the ready pose. A fresh
