@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from dyngrasp.config import CellConfig, parse_config
+from dyngrasp.config import KalmanConfig, load_config
 from dyngrasp.control.predictors import KalmanPredictor
 from dyngrasp.eval.catch import CatchEpisode, with_overrides
 
@@ -58,9 +58,7 @@ class LoggingPredictor:
 
 
 def log_episodes(args) -> None:
-    base = CellConfig() if args.config is None else \
-        parse_config(yaml.safe_load(Path(args.config).read_text()), source=args.config)
-    cfg = with_overrides(base, count=args.fish)
+    cfg = with_overrides(load_config(args.config), count=args.fish)
     episodes = []
     for seed in args.seeds:
         ep = CatchEpisode(cfg, seed, args.time_limit)
@@ -123,11 +121,10 @@ def parse_variant(text: str) -> dict:
 
 def replay(args) -> None:
     data = json.loads(Path(args.inputs).read_text())
-    logged = CellConfig().controller.kalman.model_validate(data["kalman"])
     variants = {}
     for text in ["", *args.variant]:   # all checked before the first is scored
         try:
-            variants[text] = logged.model_validate({**logged.model_dump(), **parse_variant(text)})
+            variants[text] = KalmanConfig.model_validate({**data["kalman"], **parse_variant(text)})
         except ValueError as err:
             raise SystemExit(f"--variant {text!r}: {err}") from None
     rows = {}
