@@ -15,7 +15,8 @@ from typing import Callable
 import numpy as np
 
 from dyngrasp.config import ControllerConfig, GripperConfig
-from dyngrasp.control.centring import long_axis_yaw, mean_yaw, object_grasps, seen_end_speed
+from dyngrasp.control.centring import (lies_along, long_axis_yaw, mean_yaw, object_grasps,
+                                      seen_end_speed)
 from dyngrasp.control.predictors import Prediction, Predictor, unwrap_half_turn
 from dyngrasp.control.safety import WorkspaceBox
 from dyngrasp.control.trackers import Tracker
@@ -334,8 +335,8 @@ class DynamicGraspController:
                 and np.isfinite(objects[idx, :3]).all() \
                 and np.hypot(*(objects[idx, :2] - g[:2])) <= self.cfg.object_radius_m:
             segment = objects[idx]
-            axis = segment[AXIS]
-            if np.hypot(*axis[:2]) > 0.5:   # elongated and not standing on end
+            if lies_along(segment):
+                axis = segment[AXIS]
                 centre = self._seen_centre(segment)
                 return np.array([*centre[:2], g[2]]), float(np.arctan2(axis[1], axis[0])), segment
         own = object_grasps(grasps.translations, idx, self.cfg.object_link_m,

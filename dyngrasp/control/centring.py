@@ -47,6 +47,12 @@ def long_axis_yaw(translations: np.ndarray, elongation: float = 4.0) -> float | 
     return float(np.arctan2(v[1, 1], v[0, 1]))
 
 
+def lies_along(row: np.ndarray) -> bool:
+    """Whether an object row (`perception/object_row.py`) is elongated along a horizontal axis
+    (not round, not standing on end): only then has it a yaw and tips to measure."""
+    return bool(np.hypot(*row[AXIS][:2]) > 0.5)
+
+
 def seen_end_speed(previous_row: np.ndarray, row: np.ndarray, dt_s: float) -> tuple[float, np.ndarray] | None:
     """(speed along the axis (m/s), unit horizontal axis) of an elongated object from two of its
     cloud segments dt_s apart (object rows, `perception/object_row.py`): the mean motion of the
@@ -57,9 +63,9 @@ def seen_end_speed(previous_row: np.ndarray, row: np.ndarray, dt_s: float) -> tu
     3 cm/s median). A seen end is the body's tip and moves with it (1.8 cm/s)."""
     if dt_s <= 0 or previous_row.shape[-1] < OBJECT_DIM or row.shape[-1] < OBJECT_DIM:
         return None
+    if not lies_along(row) or not lies_along(previous_row):
+        return None
     axis, prev_axis = row[AXIS], previous_row[AXIS]
-    if np.hypot(*axis[:2]) <= 0.5 or np.hypot(*prev_axis[:2]) <= 0.5:
-        return None   # round or standing on end: no tips along a horizontal axis
     (lo, hi), cut = row[EXTENT], row[CUT] > 0.5
     if axis @ prev_axis < 0:   # principal axes have no sign: turn this one to match
         axis, (lo, hi), cut = -axis, (-hi, -lo), cut[::-1]
