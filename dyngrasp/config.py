@@ -301,7 +301,10 @@ class ControllerConfig(_Section):
         "How far ahead of the predicted grasp the TCP is sent (pre-grasp, line 18, grasp). "
         "None: the paper's, the gripper's closing time plus descend_time_s (the TCP waits where "
         "the fish will be); small: the TCP moves with the fish and closes on it there."))
-    perception_latency_s: float = Field(0.1, ge=0, le=2, description="Frame capture -> grasps ready.")
+    perception_latency_s: float = Field(0.06, ge=0, le=2, description=(
+        "Frame capture -> grasps ready in `eval catch`, at the least (a frame whose compute takes "
+        "longer takes that): a camera frame period (33 ms) plus the learned perception's median "
+        "on two cores (22 ms) and the transport. The paper's perception on a GPU: 0.1."))
     descend_time_s: float = Field(0.1, ge=0, le=1, description="Pre-grasp -> grasp, part of the horizon.")
     close_distance_m: float = Field(0.01, gt=0, le=0.1, description=(
         "Close once the TCP is this near the grasp: fingers closing on the way down land on "
