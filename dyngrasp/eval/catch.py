@@ -192,6 +192,7 @@ def aggregate(episodes: list[dict], settings: dict) -> dict:
     fish = sum(e["fish"] for e in episodes)
     caught = sum(e["fish_caught"] for e in episodes)
     ttg = [t for e in episodes for t in e["time_to_grasp_s"]]
+    hunt = [t for e in episodes for t in e.get("hunt_time_s", [])]
     failures = {c: sum(e["failures"][c] for e in episodes) for c in FAILURE_CAUSES}
     return {
         "episodes": len(episodes), "attempts": attempts, "catches": catches,
@@ -200,6 +201,7 @@ def aggregate(episodes: list[dict], settings: dict) -> dict:
         "object_success_rate": caught / fish if fish else 0.0,
         "time_to_grasp_s_median": float(np.median(ttg)) if ttg else None,
         "time_to_grasp_s_p90": float(np.percentile(ttg, 90)) if ttg else None,
+        "hunt_time_s_median": float(np.median(hunt)) if hunt else None,
         "attempts_per_catch": attempts / catches if catches else None,
         "failures": failures,
         "lost_tracks": sum(e["lost_tracks"] for e in episodes),

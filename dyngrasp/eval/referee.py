@@ -35,6 +35,7 @@ class Attempt:
     cause: str | None = None
     trigger_tcp_xy: tuple[float, float] | None = None   # where the TCP was at the trigger
     goal_xy: tuple[float, float] | None = None          # the predicted grasp it went for
+    hunt_started_s: float | None = None  # the first track since the arm was last free
 
 
 @dataclass
@@ -49,7 +50,10 @@ class EpisodeResult:
     trace: "Trace | None" = None
 
     def summary(self) -> dict:
-        ttg = [a.closed_s - a.track_started_s for a in self.attempts if a.closed_s is not None]
+        closed = [a for a in self.attempts if a.closed_s is not None]
+        ttg = [a.closed_s - a.track_started_s for a in closed]
+        # Across lost tracks: a tracker that drops and restarts tracks restarts ttg's clock.
+        hunt = [a.closed_s - a.hunt_started_s for a in closed if a.hunt_started_s is not None]
         causes = {c: 0 for c in FAILURE_CAUSES}
         for a in self.attempts:
             if not a.caught:
@@ -60,7 +64,7 @@ class EpisodeResult:
                 "fish_caught": len(self.caught_fish),
                 "attempt_success_rate": catches / n if n else 0.0,
                 "object_success_rate": len(self.caught_fish) / self.fish if self.fish else 0.0,
-                "time_to_grasp_s": ttg, "failures": causes, "lost_tracks": self.lost_tracks,
+                "time_to_grasp_s": ttg, "hunt_time_s": hunt, "failures": causes, "lost_tracks": self.lost_tracks,
                 "sim_s": self.sim_s, "wall_s": self.wall_s}
 
 
@@ -106,6 +110,7 @@ class Referee:
         self.attempt: Attempt | None = None
         self._phase = "ready"             # ready | grasping | holding, from the events
         self._track_first_fish: int | None = None
+        self._hunt_started_s: float | None = None
         self._tcp = tank.data.site("tcp")
         self._caught_seen = 0
         self.result.trace = Trace()
@@ -126,12 +131,15 @@ class Referee:
             self._track_first_fish = None
         elif kind == "track_started":
             self._track_first_fish = self._fish_near(data["target_xyz"])
+            if self._hunt_started_s is None:
+                self._hunt_started_s = data.get("stamp_s", time_s)
         elif kind == "attempt_started":
             fish = self._fish_near(data["target_xyz"])
             first = self._track_first_fish if self._track_first_fish is not None else fish
             self.attempt = Attempt(time_s, data["track_started_s"], first, fish,
                                    trigger_tcp_xy=tuple(self._tcp.xpos[:2].tolist()),
-                                   goal_xy=tuple(data["tcp_goal_xyz"][:2]) if "tcp_goal_xyz" in data else None)
+                                   goal_xy=tuple(data["tcp_goal_xyz"][:2]) if "tcp_goal_xyz" in data else None,
+                                   hunt_started_s=self._hunt_started_s)
             self.result.attempts.append(self.attempt)
             self._phase = "grasping"
         elif kind == "gripper_closed":
@@ -139,7 +147,7 @@ class Referee:
             if self.attempt is not None:
                 self.attempt.closed_s = data["close_started_s"] + self.closing_time_s
         elif kind in ("missed", "released", "aborted"):
-            self._phase = "ready"
+            self._phase, self._hunt_started_s = "ready", None
             if self.attempt is not None:
                 self._finish_attempt()
 

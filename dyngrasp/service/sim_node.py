@@ -210,7 +210,7 @@ class SimNode:
             tank.close()
         self.clock_s = offset + tank.time_s
         self._publish_event("episode_finished", self.clock_s, **{k: v for k, v in result.items()
-                                                                  if k != "time_to_grasp_s"})
+                                                                  if k not in ("time_to_grasp_s", "hunt_time_s")})
         self.runs.append(run)
         return result
 

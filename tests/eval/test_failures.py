@@ -35,6 +35,7 @@ def test_aggregate_counts_and_keys():
     assert out["attempt_success_rate"] == pytest.approx(0.75)
     assert out["object_success_rate"] == 1.0
     assert out["time_to_grasp_s_median"] == 2.0
+    assert out["hunt_time_s_median"] is None   # episodes without the key (older runs)
     assert out["failures"]["prediction_behind"] == 2
     assert out["realtime_factor"] == pytest.approx(3.0)
     lo, hi = out["attempt_success_rate_ci95"]
@@ -50,3 +51,36 @@ def test_success_interval_narrows_with_trials():
     assert narrow[1] - narrow[0] < 0.4 * (wide[1] - wide[0])
     assert success_ci95(5, 5)[1] == pytest.approx(1.0) and success_ci95(5, 5)[0] < 1.0
     assert success_ci95(0, 0) is None
+
+
+def fake_tank():
+    """What the referee reads of a tank, for scripted events: one fish at the origin."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    fish = SimpleNamespace(fish_id=0, world_T_fish=np.eye(4))
+    return SimpleNamespace(seed=0, cfg=SimpleNamespace(sim=SimpleNamespace(fish=SimpleNamespace(count=1))),
+                           data=SimpleNamespace(site=lambda name: SimpleNamespace(xpos=np.zeros(3))),
+                           truth=SimpleNamespace(fish=lambda: [fish]))
+
+
+def test_hunt_time_runs_across_lost_tracks_and_restarts_after_an_attempt():
+    from dyngrasp.eval.referee import Referee
+
+    ref = Referee(fake_tank(), closing_time_s=0.3)
+    at = {"target_xyz": [0.0, 0.0, 0.0]}
+    for kind, t, data in [
+        ("track_started", 1.0, at | {"stamp_s": 0.9}), ("lost", 1.5, {}),
+        ("track_started", 2.0, at | {"stamp_s": 1.95}),
+        ("attempt_started", 3.0, at | {"track_started_s": 1.95}),
+        ("gripper_closed", 3.3, {"close_started_s": 3.2}), ("missed", 4.0, {}),
+        ("track_started", 5.0, at | {"stamp_s": 4.9}),
+        ("attempt_started", 6.0, at | {"track_started_s": 4.9}),
+        ("gripper_closed", 6.3, {"close_started_s": 6.2}), ("released", 7.0, {}),
+    ]:
+        ref.on_event(kind, t, data)
+    out = ref.result.summary()
+    assert out["time_to_grasp_s"] == pytest.approx([3.5 - 1.95, 6.5 - 4.9])
+    assert out["hunt_time_s"] == pytest.approx([3.5 - 0.9, 6.5 - 4.9])
+    assert out["lost_tracks"] == 1
