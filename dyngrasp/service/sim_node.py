@@ -209,8 +209,9 @@ class SimNode:
             self.frames_skipped += frames.skipped
             tank.close()
         self.clock_s = offset + tank.time_s
+        # The per-attempt lists (times to grasp) stay out of the event: its figures are per episode.
         self._publish_event("episode_finished", self.clock_s, **{k: v for k, v in result.items()
-                                                                  if k not in ("time_to_grasp_s", "hunt_time_s")})
+                                                                  if not isinstance(v, list)})
         self.runs.append(run)
         return result
 
