@@ -15,7 +15,7 @@ _BOUNDS = {"gt": ">", "ge": ">=", "lt": "<", "le": "<="}
 
 def _type_name(annotation) -> str:
     text = getattr(annotation, "__name__", None) if typing.get_origin(annotation) is None else None
-    return text or str(annotation).replace("typing.", "")
+    return (text or str(annotation).replace("typing.", "")).replace(" | ", " or ")
 
 
 def _constraints(field) -> str:
@@ -50,9 +50,10 @@ def _section(model: type[BaseModel], path: str, out: list[str]) -> None:
         if isinstance(ann, type) and issubclass(ann, BaseModel):
             nested.append((name, ann))
             continue
-        desc = (field.description or "").replace("|", "\\|")
-        rows.append(f"| `{name}` | {_type_name(ann)} | {_default(field.default)} | "
-                    f"{_constraints(field)} | {desc} |")
+        cells = [f"`{name}`", _type_name(ann), _default(field.default), _constraints(field),
+                 field.description or ""]
+        # A "|" in a cell (a union type, a pattern's alternatives) would split it: escaped.
+        rows.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
     title = path or "(top level)"
     out += [f"## `{title}`", "", (model.__doc__ or "").strip().splitlines()[0], ""]
     if rows:

@@ -1,3 +1,4 @@
+import re
 from pathlib import Path
 
 from dyngrasp.config_reference import render
@@ -15,3 +16,9 @@ def test_the_reference_names_every_section_and_the_ranges():
     for section in ("`controller`", "`controller.kalman`", "`service.auth`", "`perception.analytic`"):
         assert f"## {section}" in text
     assert "| `trigger_distance_m` | float | `0.055` | > 0 |" in text
+
+
+def test_every_table_row_has_the_header_s_five_cells():
+    rows = [line for line in render().splitlines() if line.startswith("| `")]
+    cells = [len(re.split(r"(?<!\\)\|", line)) - 2 for line in rows]
+    assert rows and set(cells) == {5}, [r for r, c in zip(rows, cells) if c != 5][:3]
