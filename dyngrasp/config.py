@@ -239,6 +239,25 @@ class AssociationTrackerConfig(_Section):
         "the one where the target is expected wins. 0: similarity alone decides."))
     min_similarity: float = Field(0.5, ge=-1, le=1, description=(
         "Best cosine correspondence below this: the target is not in the frame."))
+    lookalike_across_m: float | None = Field(None, gt=0, le=0.5, description=(
+        "With gate: a grasp above min_similarity this far or farther across the target's "
+        "closing direction from where it is expected lies on another object alongside (two "
+        "identical fish passing): the frame is ambiguous, no pick, the track coasts on its "
+        "prediction. Halves crossing switches on `eval tracking` and loses more tracks in a "
+        "catch. None: the best pick stands."))
+    lookalike_coast_s: float | None = Field(None, gt=0, le=5, description=(
+        "With lookalike_across_m: an ambiguous frame keeps the track this long since the "
+        "target was last picked (the target is there, beside a look-alike) where an unseen "
+        "target is dropped after controller.lost_after_s. None: lost_after_s."))
+
+    @model_validator(mode="after")
+    def _lookalike_needs_the_gate(self) -> AssociationTrackerConfig:
+        if self.lookalike_across_m is not None and not self.gate:
+            raise ValueError("lookalike_across_m needs gate: true (it measures from where "
+                             "the target is expected)")
+        if self.lookalike_coast_s is not None and self.lookalike_across_m is None:
+            raise ValueError("lookalike_coast_s needs lookalike_across_m")
+        return self
 
 
 class ControllerConfig(_Section):

@@ -35,6 +35,10 @@ class RecordingTracker:
         self.inner, self.episode, self.rows = inner, episode, rows
         self.name = inner.name
 
+    @property
+    def coast_s(self) -> float | None:
+        return self.inner.coast_s
+
     def reset(self) -> None:
         self.inner.reset()
 

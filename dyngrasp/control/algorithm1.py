@@ -225,7 +225,9 @@ class DynamicGraspController:
             expected = self.predictor.predict(stamp_s)
             idx = self._associate(grasps, features, expected)  # line 14
             if idx is None:                              # lines 7-9, after a grace period
-                if stamp_s - self.last_seen_s > self.cfg.lost_after_s:
+                coast_s = self.cfg.lost_after_s if self.tracker.coast_s is None \
+                    else max(self.cfg.lost_after_s, self.tracker.coast_s)
+                if stamp_s - self.last_seen_s > coast_s:
                     self._go_ready(now_s, "no grasps" if len(grasps) == 0 else "association lost")
                 else:
                     self._coast(now_s)
@@ -284,8 +286,6 @@ class DynamicGraspController:
         """The tracker's pick among this frame's grasps. It is shown the tracked grasp where
         the predictor expects it at the frame's stamp (its object's predicted centre plus the
         grasp's place on it): after a gap the last sighting is stale."""
-        if len(grasps) == 0:
-            return None
         base_T_expected = self.target.copy()
         base_T_expected[:3, 3] = expected.position + self._grasp_offset
         return self.tracker.select(grasps, features, base_T_expected)
