@@ -106,7 +106,7 @@ class AssociationTracker:
             score = np.where(d > self.cfg.gate_m, -np.inf,
                              s - self.cfg.distance_weight * d / self.cfg.gate_m)
         best = int(np.argmax(score))
-        if self.cfg.gate and self.cfg.lookalike_across_m is not None and \
+        if self.cfg.lookalike_across_m is not None and \
                 self._lookalike_beside(grasps_base, s, score, previous_base_T_grasp):
             self.last_similarity, self.coast_s = -np.inf, self.cfg.lookalike_coast_s
             return None
