@@ -33,8 +33,21 @@ def _bench_perception(args: argparse.Namespace) -> int:
     from dyngrasp.eval import bench_perception
     from dyngrasp.eval.reporting import emit
 
-    run = bench_perception.run_bin if args.scene == "bin" else bench_perception.run
-    result = run(load_config(args.config), args.detector, args.frames, args.seed)
+    cfg = load_config(args.config)
+    if args.sizes:
+        if args.scene == "bin":
+            raise SystemExit("dyngrasp bench perception: --sizes is for the tank's frames")
+        try:
+            sizes = [tuple(int(v) for v in s.lower().split("x")) for s in args.sizes.split(",")]
+            if any(len(s) != 2 for s in sizes):
+                raise ValueError
+        except ValueError:
+            raise SystemExit(f"dyngrasp bench perception: --sizes {args.sizes!r}: "
+                             "comma-separated WxH, e.g. 320x240,640x480") from None
+        result = bench_perception.run_sizes(cfg, sizes, args.detector, args.frames, args.seed)
+    else:
+        run = bench_perception.run_bin if args.scene == "bin" else bench_perception.run
+        result = run(cfg, args.detector, args.frames, args.seed)
     emit(result, args.json, "dyngrasp bench perception")
     return 0
 
@@ -58,7 +71,9 @@ def _data_generate(args: argparse.Namespace) -> int:
     data = load_config(args.data_config, DataConfig)
     overrides = {k: v for k, v in (("scenes", args.scenes), ("pool_objects", args.pool),
                                    ("views_per_scene", args.views), ("seed", args.seed),
-                                   ("label_points", args.label_points)) if v is not None}
+                                   ("label_points", args.label_points),
+                                   ("mesh_objects", args.meshes),
+                                   ("appearance", args.appearance)) if v is not None}
     data = parse_config({**data.model_dump(), **overrides}, DataConfig, "data generate flags")
     out = Path(args.out) if args.out else default_data_dir()
     manifest = generate(load_config(args.config), data, out, progress=True)
@@ -147,7 +162,7 @@ def _eval_grasps(args: argparse.Namespace) -> int:
                         args.detector, args.per_scene, args.scale, clear=not args.top1_only,
                         in_water=args.in_water,
                         report_dir=Path(args.report) if args.report else None,
-                        protocol=args.protocol)
+                        protocol=args.protocol, colors=args.colors)
     result["config"] = str(config)
     if not args.json:
         result = {k: v for k, v in result.items() if k != "attempt_log"}
@@ -325,6 +340,8 @@ def build_parser() -> argparse.ArgumentParser:
     perc.add_argument("--config", help="cell config YAML")
     perc.add_argument("--detector", choices=["analytic", "learned"], default="analytic")
     perc.add_argument("--frames", type=int, default=60)
+    perc.add_argument("--sizes", help="tank frames at each camera size, e.g. "
+                                      "320x240,640x480,1280x720 (figures per size under `sizes`)")
     perc.add_argument("--scene", choices=["tank", "bin"], default="tank",
                       help="tank: the wrist view over 8 fish; bin: bins of held-out objects")
     perc.add_argument("--seed", type=int, default=0)
@@ -365,7 +382,11 @@ def build_parser() -> argparse.ArgumentParser:
     gen.add_argument("--data-config", help="DataConfig YAML (defaults: the documented recipe)")
     gen.add_argument("--out", help="output folder (default: $DYNGRASP_CACHE/data/geometry)")
     gen.add_argument("--scenes", type=int)
-    gen.add_argument("--pool", type=int, help="training shapes in the pool")
+    gen.add_argument("--pool", type=int, help="procedural training shapes in the pool")
+    gen.add_argument("--meshes", type=int,
+                     help="random_urdfs training meshes (000-599) in the pool, beside the shapes")
+    gen.add_argument("--appearance", choices=("random", "palette"),
+                     help="colours and light drawn per scene (default) or the fixed palette")
     gen.add_argument("--views", type=int, help="views per scene (in adjacent pairs)")
     gen.add_argument("--label-points", type=int, help="labelled surface points per shape")
     gen.add_argument("--seed", type=int)
@@ -454,15 +475,21 @@ def build_parser() -> argparse.ArgumentParser:
     gr = ev_sub.add_parser(
         "grasps", help="bin picking with the arm's gripper, judged by physics and analytic labels",
         epilog="examples:\n  dyngrasp eval grasps --objects procedural --scenes 10 --seed 0 --json\n"
+               "  dyngrasp eval grasps --objects random_urdfs --per-scene 3 --scenes 40 --top1-only\n"
                "  dyngrasp eval grasps --objects ~/meshes --scale 0.001 --scenes 5",
         formatter_class=argparse.RawDescriptionHelpFormatter)
     gr.add_argument("--config", help="cell config YAML (default: configs/bin_picking.yaml, the "
                     "bin-picking preset; configs/cell.yaml is the cell's defaults)")
     gr.add_argument("--objects", default="procedural",
-                    help="'procedural' (held-out shapes) or a folder searched for .obj/.stl meshes")
+                    help="'procedural' (held-out shapes), 'random_urdfs' (pybullet's validation "
+                         "meshes, folders 600-699, never trained on) or a folder searched for "
+                         ".obj/.stl meshes (with --scale)")
+    gr.add_argument("--colors", choices=["random", "palette", "none"], default="random",
+                    help="objects, bin and table in random colours (default), in the first "
+                         "training palette, or random and not given to the detector (geometry only)")
     gr.add_argument("--scenes", type=int, default=10)
     gr.add_argument("--seed", type=int, default=0)
-    gr.add_argument("--detector", choices=["analytic", "learned"], default="analytic")
+    gr.add_argument("--detector", choices=["analytic", "learned"], default="learned")
     gr.add_argument("--per-scene", type=int, default=6, help="objects dropped into each bin")
     gr.add_argument("--scale", type=float, default=1.0, help="mesh units to metres (0.001 for mm)")
     gr.add_argument("--in-water", action="store_true",

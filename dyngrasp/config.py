@@ -109,9 +109,15 @@ class FishConfig(_Section):
         (0.012, 0.03), description="Depth range of the fish centre below the surface (m)."
     )
     wall_margin_m: float = Field(0.07, ge=0)
+    colors: list[Vec3] | None = Field(None, description=(
+        "RGB in [0, 1] of each kind of fish (clownfish, bluetang, goldfish, in turn); None: "
+        "their own orange, blue and yellow."))
 
     @model_validator(mode="after")
     def _ranges(self) -> FishConfig:
+        if self.colors is not None and (len(self.colors) == 0 or any(
+                not 0 <= v <= 1 for c in self.colors for v in c)):
+            raise ValueError("colors: one or more RGB triples, each value in [0, 1]")
         if self.change_interval_s[0] > self.change_interval_s[1]:
             raise ValueError("change_interval_s must be (min, max)")
         if self.swim_depth_m[0] > self.swim_depth_m[1]:
@@ -479,6 +485,12 @@ class GeometryTrainConfig(_Section):
         "Chance a seed's grasp head trains at a label-sampled view, not its predicted best."))
     rotate_deg: float = Field(180.0, ge=0, le=180, description="Cloud turned about the camera axis.")
     color_jitter: float = Field(0.1, ge=0, le=1)
+    repaint_p: float = Field(0.0, ge=0, le=1, description=(
+        "Chance a frame's objects and background are each repainted a random colour (shading kept)."))
+    exposure: tuple[PositiveFloat, PositiveFloat] = Field((1.0, 1.0), description=(
+        "Range of a frame's random brightness gain."))
+    color_dropout_p: float = Field(0.0, ge=0, le=1, description=(
+        "Chance a frame trains with no colours (all zero, as when none are given)."))
     point_jitter_m: float = Field(0.001, ge=0, le=0.01)
     validation_frames: int = Field(24, ge=0, le=10000, description="Held back from training.")
     checkpoint_every: int = Field(500, ge=1)
@@ -538,7 +550,13 @@ class LabelConfig(_Section):
 class DataConfig(_Section):
     """Synthetic training data for the learned geometry module (`dyngrasp data generate`)."""
 
-    pool_objects: int = Field(48, ge=1, le=2000, description="Training shapes, labelled once each.")
+    pool_objects: int = Field(48, ge=0, le=2000, description="Procedural training shapes, labelled once each.")
+    mesh_objects: int = Field(0, ge=0, le=600, description=(
+        "Meshes drawn from pybullet's random_urdfs training folders (000-599) into the pool, "
+        "beside the procedural shapes (needs `pip install pybullet`)."))
+    appearance: Literal["random", "palette"] = Field("random", description=(
+        "Object, bin and table colours and light: drawn per scene, or the fixed palette "
+        "(orange, blue, yellow on a green bin) of the first data sets."))
     scenes: int = Field(60, ge=1, le=100000)
     objects_per_scene: int = Field(8, ge=1, le=20)
     views_per_scene: int = Field(8, ge=2, le=64, description="Wrist-camera views, in adjacent pairs.")
@@ -548,6 +566,12 @@ class DataConfig(_Section):
     tilt_max_deg: float = Field(30.0, ge=0, le=60, description="Camera axis off straight down.")
     pair_step_m: float = Field(0.02, ge=0, le=0.2, description="Camera move between a pair's views.")
     seed: int = 0
+
+    @model_validator(mode="after")
+    def _some_objects(self) -> DataConfig:
+        if self.pool_objects + self.mesh_objects == 0:
+            raise ValueError("pool_objects + mesh_objects: the pool needs at least one object")
+        return self
 
 
 class BoxConfig(_Section):
@@ -576,6 +600,9 @@ class PerceptionConfig(_Section):
     """From RGB-D to grasps: crop, voxels, detector, post-processing."""
 
     voxel_m: float = Field(0.005, gt=0, le=0.05, description="Paper: 5 mm.")
+    max_pixels: int | None = Field(76_800, ge=1000, description=(
+        "Frames with more pixels are read at a pixel stride so that at most this many are "
+        "back-projected (76,800: 320x240); None reads every pixel."))
     # Workspace crop (xmin, xmax, ymin, ymax, zmin, zmax) in the robot base frame: the water of
     # the default tank, above its floor.
     lims_base: tuple[float, float, float, float, float, float] = (0.20, 0.66, -0.38, 0.38, -0.37, -0.10)

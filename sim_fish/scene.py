@@ -58,11 +58,14 @@ def container_geoms(prefix: str, cx: float, cy: float, sx: float, sy: float, flo
     ]
 
 
-def fish_body_xml(i: int, pos: np.ndarray, yaw: float, friction: float) -> str:
-    """A free-floating, neutrally buoyant fish (gravcomp 1 = buoyancy; rewritten at run time)."""
+def fish_body_xml(i: int, pos: np.ndarray, yaw: float, friction: float,
+                  colors: list | None = None) -> str:
+    """A free-floating, neutrally buoyant fish (gravcomp 1 = buoyancy; rewritten at run time);
+    `colors` (RGB per kind, cycled) repaint the kinds."""
     s = fish_shape(i)
     a, b, c = s.half_size
-    rgba = " ".join(str(v) for v in s.rgba)
+    rgb = s.rgba[:3] if colors is None else colors[(i % len(FISH_SHAPES)) % len(colors)]
+    rgba = " ".join(str(v) for v in (*rgb, 1.0))
     qw, qz = np.cos(yaw / 2), np.sin(yaw / 2)
     return f"""
     <body name="fish{i}" pos="{pos[0]:.4f} {pos[1]:.4f} {pos[2]:.4f}" quat="{qw:.6f} 0 0 {qz:.6f}" gravcomp="1">
@@ -86,7 +89,7 @@ def build_scene_xml(cfg: CellConfig, fish_poses: list[tuple[np.ndarray, float]])
     bin_floor = tank.water_z + 0.02
     geoms = container_geoms("tank", cx, cy, sx, sy, tank.floor_z, wall_h)
     geoms += container_geoms("bin", bx, by, bsx, bsy, bin_floor, 0.08, rgba="0.35 0.55 0.35 1")
-    fish = "".join(fish_body_xml(i, p, yaw, sim.fish.friction) for i, (p, yaw) in enumerate(fish_poses))
+    fish = "".join(fish_body_xml(i, p, yaw, sim.fish.friction, sim.fish.colors) for i, (p, yaw) in enumerate(fish_poses))
     return f"""
 <mujoco model="dyngrasp_fish_tank">
   <compiler angle="radian" autolimits="true"/>

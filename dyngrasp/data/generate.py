@@ -12,8 +12,11 @@ Layout of the output folder (all numpy .npz, float16/uint8 where the precision a
                            camera's (view, angle) templates to each object's own labels,
                            after its augmentations: `learned/dataset.py: view_maps`).
 
-Objects come from `training_objects` (never the held-out stream). Views come in adjacent
-pairs (the second a small step from the first) for the temporal association module.
+Objects come from `training_objects` (never the held-out stream) and, with `mesh_objects`,
+from pybullet's random_urdfs training folders (000-599; evaluation uses 600-699). Each scene
+draws its own look (object, bin and table colours, light; `eval/appearance.py`) unless the
+config asks for the fixed palette. Views come in adjacent pairs (the second a small step from
+the first) for the temporal association module.
 """
 
 from __future__ import annotations
@@ -30,7 +33,8 @@ from tqdm import tqdm
 from dyngrasp.config import CellConfig, DataConfig, LabelConfig
 from dyngrasp.eval.bin_world import HAND_T_TCP, BinWorld, environment_points
 from dyngrasp.eval.grasps import BinPerception
-from dyngrasp.eval.objects import training_objects
+from dyngrasp.eval.appearance import Appearance
+from dyngrasp.eval.objects import random_urdf_objects, training_objects
 from dyngrasp.geometry import make_T
 from dyngrasp.labels.object_labels import ObjectLabeler, ObjectLabels, cache_dir
 from dyngrasp.labels.scene_labels import SceneLabeler, SceneObject
@@ -76,6 +80,8 @@ class SceneGenerator:
     def __init__(self, cfg: CellConfig, data: DataConfig, out: Path, progress: bool = True):
         self.cfg, self.data, self.out = cfg, data, Path(out)
         self.pool = training_objects(data.pool_objects, data.seed)
+        if data.mesh_objects:
+            self.pool += random_urdf_objects("train", data.mesh_objects, data.seed)
         self.labeler = ObjectLabeler(label_config(cfg, data), cfg.perception.gripper)
         self.labels: list[ObjectLabels] = []
         self.environment = environment_points(0.008)
@@ -94,7 +100,8 @@ class SceneGenerator:
         rng = np.random.default_rng([d.seed, s])
         ids = rng.choice(len(self.pool), size=min(d.objects_per_scene, len(self.pool)), replace=False)
         in_water = bool(rng.uniform() < d.in_water_fraction)
-        world = BinWorld(self.cfg, [self.pool[i] for i in ids], rng, in_water)
+        look = Appearance.make(d.appearance, len(ids), [d.seed, s])
+        world = BinWorld(self.cfg, [self.pool[i] for i in ids], rng, in_water, look)
         try:
             world.teleport_hand(make_T(np.diag([-1.0, 1.0, -1.0]), (0.0, 0.0, 0.6)))
             world.step(2.0)
@@ -108,7 +115,8 @@ class SceneGenerator:
                 placed, labs, self.environment)
             arrays: dict[str, np.ndarray] = {
                 "version": np.array(DATA_VERSION), "pool_ids": ids[inside].astype(np.int16),
-                "world_T_obj": poses[inside].astype(np.float32), "in_water": np.array(in_water)}
+                "world_T_obj": poses[inside].astype(np.float32), "in_water": np.array(in_water),
+                "object_rgb": np.array(look.objects, np.float32)[inside]}
             for j, (lab, sl) in enumerate(zip(labs, scene_labs)):
                 blocked = (lab.scores > 0) & (sl.scores == 0)
                 arrays[f"blocked{j}"] = np.packbits(blocked.reshape(len(lab.points), -1), axis=1)
@@ -169,17 +177,30 @@ class SceneGenerator:
         return arrays
 
 
+def _same_config(out: Path, data: DataConfig) -> bool:
+    started = out / "started.json"
+    return started.exists() and json.loads(started.read_text()) == data.model_dump(mode="json")
+
+
 def generate(cfg: CellConfig, data: DataConfig, out: Path, progress: bool = True) -> dict:
-    """Writes the dataset under `out`; returns the manifest."""
+    """Writes the dataset under `out`; returns the manifest. A rerun with the same config into
+    the same folder keeps the scenes already written (an interrupted run resumes)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    if not _same_config(out, data):
+        for old in (out / "scenes").glob("*.npz"):
+            old.unlink()
+        (out / "started.json").write_text(json.dumps(data.model_dump(mode="json")))
     t0 = time.perf_counter()
     gen = SceneGenerator(cfg, data, out, progress)
     gen.label_pool()
     t1 = time.perf_counter()
     frames = points = 0
     for s in tqdm(range(data.scenes), desc="scenes", disable=not progress):
-        with np.load(gen.scene(s)) as z:
+        done = out / "scenes" / f"{s}.npz"
+        # A rerun of the same config resumes: finished scenes are kept (same seed, same scene).
+        path = done if done.exists() and _same_config(out, data) else gen.scene(s)
+        with np.load(path) as z:
             frames += len(z["count"])
             points += int(z["count"].sum())
     size = sum(p.stat().st_size for p in out.rglob("*.npz"))

@@ -60,6 +60,23 @@ def run_bin(cfg: CellConfig, detector: str = "analytic", frames: int = 30, seed:
     return {**stats.summary(), "frames": frames, "scene": "bin", "detector": detector, "seed": seed}
 
 
+def run_sizes(cfg: CellConfig, sizes: list[tuple[int, int]], detector: str = "analytic",
+              frames: int = 60, seed: int = 0) -> dict:
+    """`run` with the wrist camera at each (width, height); the first size's figures at the
+    top level, every size's under `sizes` ("WxH": its summary)."""
+    out: dict = {}
+    for w, h in sizes:
+        progress(f"bench perception: {w}x{h} frames")
+        cam = cfg.robot.camera.model_copy(update={"width_px": w, "height_px": h})
+        sized = cfg.model_copy(update={"robot": cfg.robot.model_copy(update={"camera": cam})})
+        out[f"{w}x{h}"] = run(sized, detector, frames, seed)
+    first = out[f"{sizes[0][0]}x{sizes[0][1]}"]
+    return {**first, "sizes": {k: {m: v[m] for m in ("total_ms_median", "total_ms_p95", "stages_ms",
+                                                      "raw_points_per_frame", "points_per_frame",
+                                                      "grasps_per_frame")}
+                               for k, v in out.items()}}
+
+
 def run(cfg: CellConfig, detector: str = "analytic", frames: int = 60, seed: int = 0) -> dict:
     """Frames from the ready pose over 8 swimming fish (30 Hz), each through the detector."""
     from dyngrasp.perception.frame_perception import FramePerception

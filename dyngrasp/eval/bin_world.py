@@ -16,6 +16,7 @@ import trimesh
 from scipy.spatial.transform import Rotation, Slerp
 
 from dyngrasp.config import CellConfig
+from dyngrasp.eval.appearance import Appearance, rgba
 from dyngrasp.eval.objects import EvalObject, collision_parts
 from dyngrasp.geometry import make_T
 from robots import mjcf_path
@@ -56,9 +57,10 @@ def _mesh_xml(name: str, mesh: trimesh.Trimesh) -> str:
     return f'<mesh name="{name}" vertex="{v}" face="{f}"/>'
 
 
-def bin_geoms() -> list[str]:
+def bin_geoms(look: Appearance | None = None) -> list[str]:
     sx, sy = BIN_SIZE_XY
-    return container_geoms("bin", 0.0, 0.0, sx, sy, 0.0, BIN_WALL_HEIGHT, rgba="0.35 0.55 0.35 1")
+    look = look or Appearance.palette(0)
+    return container_geoms("bin", 0.0, 0.0, sx, sy, 0.0, BIN_WALL_HEIGHT, rgba=rgba(look.bin))
 
 
 def environment_points(spacing_m: float = 0.005) -> np.ndarray:
@@ -79,18 +81,21 @@ def environment_points(spacing_m: float = 0.005) -> np.ndarray:
 
 
 def build_bin_xml(cfg: CellConfig, objects: list[EvalObject], drops: list[np.ndarray],
-                  in_water: bool = False) -> str:
+                  in_water: bool = False, look: Appearance | None = None) -> str:
     """MJCF of the bin, the objects dropped from `drops` (4x4 world poses) and the hand; with
-    in_water the bin holds water (fluid drag, buoyancy, the camera's underwater dropout)."""
+    in_water the bin holds water (fluid drag, buoyancy, the camera's underwater dropout).
+    `look` colours objects, bin and table (default: the fixed palette)."""
+    look = look or Appearance.palette(len(objects))
+    if len(look.objects) != len(objects):
+        raise ValueError(f"appearance has {len(look.objects)} object colours for {len(objects)} objects")
     default, gripper, actuators = _gripper_parts()
     assets, bodies = [], []
     for i, (obj, pose) in enumerate(zip(objects, drops)):
         geoms = []
         for j, part in enumerate(collision_parts(obj.mesh)):
             assets.append(_mesh_xml(f"obj{i}_p{j}", part))
-            rgba = "0.8 0.4 0.2 1" if i % 3 == 0 else ("0.3 0.5 0.8 1" if i % 3 == 1 else "0.8 0.75 0.3 1")
             geoms.append(f'<geom name="obj{i}_p{j}" type="mesh" mesh="obj{i}_p{j}" density="400" '
-                         f'rgba="{rgba}" condim="4" friction="1 0.02 0.001"/>')
+                         f'rgba="{rgba(look.objects[i])}" condim="4" friction="1 0.02 0.001"/>')
         q, p = _quat(pose[:3, :3]), pose[:3, 3]
         buoyancy = f' gravcomp="{IN_WATER_GRAVCOMP[i % 2]}"' if in_water else ""
         bodies.append(f'<body name="obj{i}" pos="{p[0]:.4f} {p[1]:.4f} {p[2]:.4f}" '
@@ -100,6 +105,7 @@ def build_bin_xml(cfg: CellConfig, objects: list[EvalObject], drops: list[np.nda
     tank = cfg.sim.tank
     fluid = f'density="{tank.fluid_density}" viscosity="{tank.fluid_viscosity}"' if in_water else ""
     sx, sy = BIN_SIZE_XY
+    light = f"{0.7 * look.light:.3f}"
     water = (f'<geom name="water" type="box" pos="0 0 {WATER_LEVEL_M / 2}" size="{sx / 2} {sy / 2} '
              f'{WATER_LEVEL_M / 2}" rgba="0.2 0.5 0.9 0.25" contype="0" conaffinity="0" '
              f'group="{WATER_GROUP}"/>') if in_water else ""
@@ -112,9 +118,9 @@ def build_bin_xml(cfg: CellConfig, objects: list[EvalObject], drops: list[np.nda
   {default}
   <asset>{"".join(assets)}</asset>
   <worldbody>
-    <light pos="0 0 1.5" dir="0 0 -1" directional="true" diffuse="0.7 0.7 0.7"/>
-    <geom name="table" type="plane" pos="0 0 -0.02" size="1 1 0.1" rgba="0.5 0.5 0.5 1"/>
-    {"".join(bin_geoms())}
+    <light pos="0 0 1.5" dir="0 0 -1" directional="true" diffuse="{light} {light} {light}"/>
+    <geom name="table" type="plane" pos="0 0 -0.02" size="1 1 0.1" rgba="{rgba(look.table)}"/>
+    {"".join(bin_geoms(look))}
     {water}
     <body name="hand_target" mocap="true" pos="0 0 0.6"/>
     <body name="hand" pos="0 0 0.6" gravcomp="1"><freejoint name="hand"/>{gripper}</body>
@@ -137,7 +143,7 @@ class BinWorld:
     """Physics of one bin scene with the floating hand; time advances only in `step`."""
 
     def __init__(self, cfg: CellConfig, objects: list[EvalObject], rng: np.random.Generator,
-                 in_water: bool = False):
+                 in_water: bool = False, look: Appearance | None = None):
         self.cfg, self.objects, self.rng, self.in_water = cfg, objects, rng, in_water
         drops = []
         sx, sy = BIN_SIZE_XY
@@ -147,7 +153,7 @@ class BinWorld:
             # In water the suspended ones stay where they are put: put them in the water.
             z = rng.uniform(0.02, WATER_LEVEL_M - 0.015) if in_water else 0.06 + 0.06 * i
             drops.append(make_T(R, (xy[0], xy[1], z)))
-        self.model = mujoco.MjModel.from_xml_string(build_bin_xml(cfg, objects, drops, in_water))
+        self.model = mujoco.MjModel.from_xml_string(build_bin_xml(cfg, objects, drops, in_water, look))
         self.data = mujoco.MjData(self.model)
         m = self.model
         self._hand_mocap = m.body_mocapid[m.body("hand_target").id]

@@ -19,7 +19,8 @@ from tqdm import tqdm
 
 from dyngrasp.config import CellConfig
 from dyngrasp.eval.bin_world import BIN_SIZE_XY, HAND_T_TCP, BinWorld, environment_points
-from dyngrasp.eval.objects import EvalObject, load_objects, procedural_objects
+from dyngrasp.eval.appearance import Appearance
+from dyngrasp.eval.objects import EvalObject, load_objects, procedural_objects, random_urdf_objects
 from dyngrasp.exceptions import DyngraspError
 from dyngrasp.geometry import make_T
 from dyngrasp.grasp import GraspGroup
@@ -56,6 +57,7 @@ class ClearProtocol:
     operator: bool                    # puts back what left the bin, moves objects off walls
 
 
+COLOR_MODES = ("random", "palette", "none")
 PROTOCOLS = {
     # Ours: walls and nobody to help; the bin ends at the first round without a grasp.
     "bin": ClearProtocol("bin", 2, 3, 1, False),
@@ -94,9 +96,10 @@ class GraspExample:
 class BinPerception:
     """Frame -> cloud -> bin crop (world) -> detector; grasps returned in the world frame."""
 
-    def __init__(self, cfg: CellConfig, detector: str, seed: int):
-        self.cfg = cfg
+    def __init__(self, cfg: CellConfig, detector: str, seed: int, use_colors: bool = True):
+        self.cfg, self.use_colors = cfg, use_colors
         self.detector = GraspDetector(cfg.perception, detector=detector, seed=seed)
+        self.no_grasp_frames = 0   # frames with points in the bin and no grasp out
         sx, sy = BIN_SIZE_XY
         # The bin and what is in it, below the hand's own fingers at the observing pose.
         self.lims_world = (-sx / 2 - 0.02, sx / 2 + 0.02, -sy / 2 - 0.02, sy / 2 + 0.02, -0.015, 0.20)
@@ -112,7 +115,8 @@ class BinPerception:
         """Camera-frame points, colours and seed region of a frame: the bin crop plus the
         calibrated bin walls (never seeds). Empty arrays when nothing is in the bin."""
         cam = self.cfg.robot.camera
-        cloud = cloud_from_rgbd(frame.rgb, frame.depth, frame.K, cam.min_range_m, cam.max_range_m)
+        cloud = cloud_from_rgbd(frame.rgb, frame.depth, frame.K, cam.min_range_m, cam.max_range_m,
+                                self.cfg.perception.max_pixels)
         keep = lims_mask(cloud.points, self.lims_world, frame.base_T_cam)
         points, colors = cloud.points[keep], cloud.colors[keep]
         if len(points) == 0:
@@ -137,8 +141,10 @@ class BinPerception:
             return GraspGroup()
         approach_cam = frame.base_T_cam[:3, :3].T @ approach_world
         t1 = time.perf_counter()
-        gg, vox = self.detector.get_grasp(points, colors, region_mask=region, approach=approach_cam,
+        gg, vox = self.detector.get_grasp(points, colors if self.use_colors else None,
+                                          region_mask=region, approach=approach_cam,
                                           approach_thresh=np.radians(self.cfg.perception.approach_thresh_deg))
+        self.no_grasp_frames += int(len(gg) == 0)
         timing = dict(self.detector.last_timing_ms)
         timing["cloud"] = timing.get("cloud", 0.0) + 1e3 * (t1 - t0)
         self.last_stats.update(points=float(len(vox)), total_ms=1e3 * (time.perf_counter() - t0),
@@ -162,11 +168,12 @@ class BinScene:
     """One seeded bin scene, cleared attempt by attempt."""
 
     def __init__(self, cfg: CellConfig, objects: list[EvalObject], index: int, seed: int,
-                 detector: str, in_water: bool = False):
+                 detector: str, in_water: bool = False, colors: str = "random"):
         self.cfg, self.objects, self.index = cfg, objects, index
         self.rng = np.random.default_rng([seed, index])
-        self.world = BinWorld(cfg, objects, self.rng, in_water)
-        self.perception = BinPerception(cfg, detector, seed + index)
+        look = Appearance.make("palette" if colors == "palette" else "random", len(objects), [seed, index])
+        self.world = BinWorld(cfg, objects, self.rng, in_water, look)
+        self.perception = BinPerception(cfg, detector, seed + index, use_colors=colors != "none")
         self.environment = environment_points()
         self.precisions: list[dict[str, float]] = []
         self.examples: list[GraspExample] = []
@@ -307,23 +314,38 @@ class BinScene:
             self.world.teleport_hand(observe_pose(self.world))
 
 
+def per_object(attempts: list[GraspAttempt]) -> dict[str, dict[str, int]]:
+    """Attempts and successes by the name of the object each attempt held or aimed at."""
+    out: dict[str, dict[str, int]] = {}
+    for a in attempts:
+        row = out.setdefault(a.target or "(none)", {"attempts": 0, "successes": 0})
+        row["attempts"] += 1
+        row["successes"] += int(a.success)
+    return dict(sorted(out.items()))
+
+
 def make_objects(spec: str, count: int, seed: int, scale: float) -> list[EvalObject]:
-    """The scene's objects: `procedural` held-out shapes or `count` drawn from a mesh folder."""
+    """The scene's objects: `procedural` held-out shapes, or `count` drawn from pybullet's
+    random_urdfs validation meshes (`random_urdfs`, folders 600-699) or from a mesh folder."""
     if spec == "procedural":
         return procedural_objects(count, seed)
-    pool = load_objects(Path(spec), scale)
+    pool = random_urdf_objects("validation") if spec == "random_urdfs" else load_objects(Path(spec), scale)
     rng = np.random.default_rng([seed, 11])
     return [pool[i] for i in rng.choice(len(pool), size=count, replace=len(pool) < count)]
 
 
 def run_grasps(cfg: CellConfig, objects: str = "procedural", scenes: int = 5, seed: int = 0,
-               detector: str = "analytic", per_scene: int = 6, scale: float = 1.0,
+               detector: str = "learned", per_scene: int = 6, scale: float = 1.0,
                clear: bool = True, show_progress: bool = True, in_water: bool = False,
-               report_dir: Path | None = None, protocol: str = "bin") -> dict:
+               report_dir: Path | None = None, protocol: str = "bin", colors: str = "random") -> dict:
     """Evaluate `detector` on `scenes` seeded bins cleared under `protocol` (PROTOCOLS); the
-    result holds the issue's JSON keys."""
+    result holds the issue's JSON keys. `colors`: objects, bin and table painted at random
+    (`random`), in the first data sets' palette (`palette`), or random with no colours given
+    to the detector (`none`: geometry only)."""
     if detector not in DETECTORS:
         raise DyngraspError(f"--detector {detector!r}: one of {DETECTORS}")
+    if colors not in COLOR_MODES:
+        raise DyngraspError(f"--colors {colors!r}: one of {COLOR_MODES}")
     if protocol not in PROTOCOLS:
         raise DyngraspError(f"--protocol {protocol!r}: one of {tuple(PROTOCOLS)}")
     rules = PROTOCOLS[protocol]
@@ -332,7 +354,7 @@ def run_grasps(cfg: CellConfig, objects: str = "procedural", scenes: int = 5, se
     t0 = time.perf_counter()
     attempts: list[GraspAttempt] = []
     cleared, picked, total, firsts, grasps_seen, first_rank0 = 0, 0, 0, [], [], []
-    out_of_bin = put_back = 0
+    out_of_bin = put_back = no_grasp = 0
     precisions: list[dict[str, float]] = []
     examples: list[tuple[int, GraspExample, bool]] = []
     endings = {"cleared": 0, "no_grasp": 0, "failures_in_row": 0, "attempt_limit": 0}
@@ -341,7 +363,7 @@ def run_grasps(cfg: CellConfig, objects: str = "procedural", scenes: int = 5, se
                disable=None if show_progress else True)
     for s in bar:
         objs = make_objects(objects, per_scene, seed * 1000 + s, scale)
-        scene = BinScene(cfg, objs, s, seed, detector, in_water)
+        scene = BinScene(cfg, objs, s, seed, detector, in_water, colors)
         try:
             got = scene.clear(rules, rules.attempts_per_object * per_scene if clear else 1)
         finally:
@@ -357,6 +379,7 @@ def run_grasps(cfg: CellConfig, objects: str = "procedural", scenes: int = 5, se
         precisions += scene.precisions
         endings[scene.ending] += 1
         out_of_bin += scene.out_of_bin
+        no_grasp += scene.perception.no_grasp_frames
         put_back += scene.put_back
         examples += [(s, ex, bool(got and got[0].success)) for ex in scene.examples]
         bar.set_postfix(picked=f"{picked}/{total}", cleared=cleared)
@@ -364,7 +387,8 @@ def run_grasps(cfg: CellConfig, objects: str = "procedural", scenes: int = 5, se
     cogs = np.array([a.cog_distance_m for a in attempts], float)
     ks = precisions[0].keys() if precisions else ("1", "10", "50")
     result = {
-        "detector": detector, "object_source": objects, "scenes": scenes, "objects": total,
+        "detector": detector, "object_source": objects, "colors": colors, "scenes": scenes,
+        "objects": total,
         "seed": seed, "in_water": in_water, "protocol": protocol, "attempts": n,
         "top1_success_rate": float(np.mean(firsts)),
         # How often the first attempt's grasp was the detector's very best (else the best the
@@ -378,6 +402,9 @@ def run_grasps(cfg: CellConfig, objects: str = "procedural", scenes: int = 5, se
         # their objects' centres of mass.
         "cog_distance_m_median": float(np.nanmedian(cogs)) if np.isfinite(cogs).any() else None,
         "scene_endings": endings,
+        # Frames with points in the bin and no grasp out of the detector: never silently empty.
+        "no_grasp": no_grasp,
+        "per_object": per_object(attempts),
         "objects_out_of_bin": out_of_bin,
         "operator_put_back": put_back,
         "precision_at_k": {k: float(np.mean([p[k] for p in precisions])) if precisions else 0.0

@@ -1,5 +1,6 @@
-"""Objects for grasp evaluation: procedural held-out shapes or meshes from a folder, and their
-convex parts for MuJoCo (which collides every mesh geom as its convex hull)."""
+"""Objects for grasp evaluation and training: procedural shapes, pybullet's packaged
+`random_urdfs` meshes, or meshes from a folder, and their convex parts for MuJoCo (which
+collides every mesh geom as its convex hull)."""
 
 from __future__ import annotations
 
@@ -21,6 +22,12 @@ PROCEDURAL_KINDS = ("box", "cylinder", "capsule", "ellipsoid", "hull", "fish")
 # Training data also meets thin plates and rounded boxes (superquadrics), from its own stream.
 TRAINING_STREAM = 5_000_011
 TRAINING_KINDS = (*PROCEDURAL_KINDS, "plate", "superquadric")
+# pybullet's random_urdfs: training draws only from the first 600, evaluation from the next 100.
+RANDOM_URDF_SPLITS = {"train": range(0, 600), "validation": range(600, 700)}
+RANDOM_URDF_SCALE = 0.015   # the URDFs' own <mesh scale>: mesh units to metres
+RANDOM_URDF_STREAM = 6_000_007
+# CoACD settings: 2-5 s a random_urdfs mesh (its defaults: 10-25 s), 4-10 parts.
+COACD_OPTIONS = {"threshold": 0.1, "mcts_iterations": 50, "mcts_max_depth": 2, "preprocess_resolution": 30}
 
 
 @dataclass(frozen=True)
@@ -86,25 +93,55 @@ def training_objects(count: int, seed: int) -> list[EvalObject]:
                                   for _ in range(count))]
 
 
+def random_urdfs_folder() -> Path:
+    """Where pybullet's `random_urdfs` meshes are installed (the `pybullet` package ships them)."""
+    try:
+        import pybullet_data  # noqa: PLC0415 - only the mesh sets need it
+    except ImportError as e:
+        raise DyngraspError("the random_urdfs meshes come with pybullet: pip install 'pybullet>=3.2'") from e
+    return Path(pybullet_data.getDataPath()) / "random_urdfs"
+
+
+def random_urdf_objects(split: str, count: int | None = None, seed: int = 0) -> list[EvalObject]:
+    """Meshes of pybullet's `random_urdfs` split ("train": 000-599, "validation": 600-699) at
+    their URDFs' own scale (mesh units x 0.015 = metres); `count` of them drawn by `seed`, or all."""
+    if split not in RANDOM_URDF_SPLITS:
+        raise DyngraspError(f"random_urdfs split {split!r}: one of {sorted(RANDOM_URDF_SPLITS)}")
+    indices = np.array(RANDOM_URDF_SPLITS[split])
+    if count is not None:
+        rng = np.random.default_rng([RANDOM_URDF_STREAM, seed])
+        indices = np.sort(rng.choice(indices, size=min(count, len(indices)), replace=False))
+    root = random_urdfs_folder()
+    return [_centred(f"urdf{i:03d}", _load_mesh(root / f"{i:03d}" / f"{i:03d}.obj", RANDOM_URDF_SCALE))
+            for i in indices]
+
+
+def _load_mesh(path: Path, scale: float) -> trimesh.Trimesh:
+    mesh = trimesh.load(path, force="mesh")
+    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
+        raise DyngraspError(f"{path}: no triangles in this mesh")
+    mesh.apply_scale(scale)
+    size = float(mesh.extents.max())
+    if not MIN_SIZE_M <= size <= MAX_SIZE_M:
+        raise DyngraspError(
+            f"{path}: {size:.4g} m across at --scale {scale:g}; objects must be "
+            f"{MIN_SIZE_M}-{MAX_SIZE_M} m to fit the bin and the gripper (wrong units? a mesh "
+            f"in mm needs --scale 0.001)")
+    return mesh
+
+
+def _centred(name: str, mesh: trimesh.Trimesh) -> EvalObject:
+    mesh.apply_translation(-(mesh.center_mass if mesh.is_watertight else mesh.centroid))
+    return EvalObject(name, mesh)
+
+
 def load_objects(folder: Path, scale: float = 1.0) -> list[EvalObject]:
     """Every .obj/.stl below `folder` (recursively), at its own scale times `scale`."""
     folder = Path(folder)
     if not folder.is_dir():
         raise DyngraspError(f"--objects {folder}: not a folder (or say 'procedural')")
-    out = []
-    for path in sorted(p for p in folder.rglob("*") if p.suffix.lower() in MESH_SUFFIXES):
-        mesh = trimesh.load(path, force="mesh")
-        if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
-            raise DyngraspError(f"{path}: no triangles in this mesh")
-        mesh.apply_scale(scale)
-        size = float(mesh.extents.max())
-        if not MIN_SIZE_M <= size <= MAX_SIZE_M:
-            raise DyngraspError(
-                f"{path}: {size:.4g} m across at --scale {scale:g}; objects must be "
-                f"{MIN_SIZE_M}-{MAX_SIZE_M} m to fit the bin and the gripper (wrong units? a mesh "
-                f"in mm needs --scale 0.001)")
-        mesh.apply_translation(-(mesh.center_mass if mesh.is_watertight else mesh.centroid))
-        out.append(EvalObject(path.stem, mesh))
+    out = [_centred(path.stem, _load_mesh(path, scale))
+           for path in sorted(p for p in folder.rglob("*") if p.suffix.lower() in MESH_SUFFIXES)]
     if not out:
         raise DyngraspError(f"--objects {folder}: no .obj or .stl meshes found below it")
     return out
@@ -116,14 +153,15 @@ def collision_parts(mesh: trimesh.Trimesh, max_parts: int = 16) -> list[trimesh.
     if mesh.is_convex:
         return [mesh]
     h = hashlib.sha1(np.round(mesh.vertices, 6).tobytes() + mesh.faces.astype(np.int64).tobytes())
-    path = cache_dir().parent / "coacd" / f"{h.hexdigest()[:20]}_{max_parts}.npz"
+    path = cache_dir().parent / "coacd" / f"{h.hexdigest()[:20]}_{max_parts}_fast.npz"
     if path.exists():
         with np.load(path) as z:
             return [trimesh.Trimesh(z[f"v{i}"], z[f"f{i}"]) for i in range(int(z["n"]))]
     import coacd  # noqa: PLC0415 - only non-convex meshes need it
 
     coacd.set_log_level("error")
-    parts = coacd.run_coacd(coacd.Mesh(mesh.vertices, mesh.faces), max_convex_hull=max_parts)
+    parts = coacd.run_coacd(coacd.Mesh(mesh.vertices, mesh.faces), max_convex_hull=max_parts,
+                             **COACD_OPTIONS)
     path.parent.mkdir(parents=True, exist_ok=True)
     arrays = {"n": len(parts)}
     for i, (v, f) in enumerate(parts):

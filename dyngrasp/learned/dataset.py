@@ -15,7 +15,9 @@ from typing import Sequence
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from dyngrasp.config import GeometryTrainConfig
 from dyngrasp.data.generate import DATA_VERSION
+from dyngrasp.eval.appearance import random_color
 from dyngrasp.exceptions import DyngraspError
 from dyngrasp.geometry import grasp_rotations
 from dyngrasp.labels.views import fibonacci_views
@@ -144,17 +146,18 @@ class GeometryDataset:
                                          z["label"][a:b].astype(np.int64), g[a:b],
                                          z["cam_T_world"][f].astype(np.float64), s))
 
-    def augmented(self, frame: Frame, rng: np.random.Generator, rotate_deg: float,
-                  color_jitter: float, point_jitter_m: float) -> Frame:
-        """The frame turned about the camera axis (labels follow), colours and points jittered."""
-        R = Rotation.from_rotvec([0, 0, np.radians(rng.uniform(-rotate_deg, rotate_deg))]).as_matrix()
+    def augmented(self, frame: Frame, rng: np.random.Generator, cfg: GeometryTrainConfig) -> Frame:
+        """The frame turned about the camera axis (labels follow), points jittered, and its
+        colours: repainted per object (each object, and the background, a random colour times
+        its own shading), under a random exposure, jittered, or dropped (all zero, what the
+        detector is given when no colours are), so that geometry alone must tell objects."""
+        R = Rotation.from_rotvec([0, 0, np.radians(rng.uniform(-cfg.rotate_deg, cfg.rotate_deg))]).as_matrix()
         pts = frame.points @ R.T.astype(np.float32)
-        pts = pts + rng.normal(0, point_jitter_m, pts.shape).astype(np.float32)
-        cols = np.clip(frame.colors * (1 + rng.uniform(-color_jitter, color_jitter, 3))
-                       + rng.normal(0, color_jitter / 4, frame.colors.shape), 0, 1).astype(np.float32)
+        pts = pts + rng.normal(0, cfg.point_jitter_m, pts.shape).astype(np.float32)
         T = np.eye(4)
         T[:3, :3] = R
-        return replace(frame, points=pts, colors=cols, cam_T_world=T @ frame.cam_T_world)
+        return replace(frame, points=pts, colors=augment_colors(frame, rng, cfg),
+                       cam_T_world=T @ frame.cam_T_world)
 
     def seed_labels(self, frame: Frame, seeds: np.ndarray) -> SeedLabels:
         """Labels of object points `seeds` (indices into the frame; obj >= 0) in the frame's
@@ -187,3 +190,19 @@ class GeometryDataset:
         views = (scores > 0).mean(axis=(2, 3))
         views /= np.maximum(views.max(axis=1, keepdims=True), 1e-6)
         return SeedLabels(scores, widths, stable, views)
+
+
+def augment_colors(frame: Frame, rng: np.random.Generator, cfg: GeometryTrainConfig) -> np.ndarray:
+    """A frame's colours after the recipe's colour augmentations (see `augmented`)."""
+    if rng.uniform() < cfg.color_dropout_p:
+        return np.zeros_like(frame.colors)
+    cols = frame.colors
+    if rng.uniform() < cfg.repaint_p:
+        shade = cols.max(axis=1, keepdims=True)   # HSV value: the light's share of the colour
+        groups, inv = np.unique(frame.obj, return_inverse=True)
+        paint = np.array([random_color(rng) for _ in groups], np.float32)
+        cols = shade * paint[inv] / np.maximum(paint[inv].max(axis=1, keepdims=True), 1e-3)
+    lo, hi = cfg.exposure
+    cols = cols * rng.uniform(lo, hi) * (1 + rng.uniform(-cfg.color_jitter, cfg.color_jitter, 3))
+    cols = cols + rng.normal(0, cfg.color_jitter / 4, cols.shape)
+    return np.clip(cols, 0, 1).astype(np.float32)

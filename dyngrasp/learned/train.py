@@ -122,7 +122,7 @@ def train(cfg: GeometryTrainConfig, progress: bool = True, export: Path | None =
     net.train()
     while step < cfg.steps:
         f = data.frames[int(train_frames[rng.integers(len(train_frames))])]
-        f = data.augmented(f, rng, cfg.rotate_deg, cfg.color_jitter, cfg.point_jitter_m)
+        f = data.augmented(f, rng, cfg)
         losses = frame_losses(net, data, f, cfg.seeds, cfg.explore_view_p, rng, camera)
         loss = _total(losses)
         opt.zero_grad()

@@ -39,10 +39,21 @@ def back_project(depth: np.ndarray, K: np.ndarray) -> np.ndarray:
     return np.stack([x, y, depth], axis=-1)
 
 
+def pixel_stride(height_px: int, width_px: int, max_pixels: int | None) -> int:
+    """The smallest pixel stride that reads at most max_pixels of a frame (1: every pixel)."""
+    if not max_pixels or height_px * width_px <= max_pixels:
+        return 1
+    return int(np.ceil(np.sqrt(height_px * width_px / max_pixels)))
+
+
 def cloud_from_rgbd(rgb: np.ndarray, depth: np.ndarray, K: np.ndarray,
-                    min_depth_m: float = 0.1, max_depth_m: float = 3.0) -> PointCloud:
+                    min_depth_m: float = 0.1, max_depth_m: float = 3.0,
+                    max_pixels: int | None = None) -> PointCloud:
     """Camera-frame cloud of the valid pixels; 0, NaN, inf and out-of-range depths are dropped
-    and counted in `dropped` (keys: invalid, too_near, too_far)."""
+    and counted in `dropped` (keys: invalid, too_near, too_far). A frame of more than
+    max_pixels is read at a pixel stride (every s-th row and column): at working range a
+    640x480 pixel is ~1 mm, so a 5 mm voxel grid loses nothing and the cloud stage keeps the
+    cost of a small frame."""
     depth = np.asarray(depth)
     if depth.ndim != 2 or depth.size == 0:
         raise PerceptionInputError(f"depth must be a non-empty HxW image, got shape {depth.shape}")
@@ -53,6 +64,12 @@ def cloud_from_rgbd(rgb: np.ndarray, depth: np.ndarray, K: np.ndarray,
     K = np.asarray(K, dtype=np.float64)
     if K.shape != (3, 3) or not np.isfinite(K).all() or K[0, 0] <= 0 or K[1, 1] <= 0:
         raise PerceptionInputError("K must be finite 3x3 intrinsics with positive focal lengths")
+    s = pixel_stride(*depth.shape, max_pixels)
+    if s > 1:
+        # Pixel (s u', s v') of the frame is pixel (u', v') of the strided one.
+        depth, rgb = depth[::s, ::s], np.asarray(rgb)[::s, ::s]
+        K = K.copy()
+        K[:2] /= s
     d = depth.astype(np.float32, copy=False)
     finite = np.isfinite(d) & (d > 0)
     near = finite & (d < min_depth_m)

@@ -1,6 +1,6 @@
 """`GraspDetector`: the AnyGrasp SDK's `get_grasp` call, on our detectors.
 
-    detector = GraspDetector(PerceptionConfig())
+    detector = GraspDetector.from_preset("bin_picking")   # the best shipped detector for piles
     gg, cloud = detector.get_grasp(points, colors, lims=[-0.2, 0.2, -0.2, 0.2, 0.2, 0.8])
     base_T_tcp = robots.gripper.base_T_tcp_from_grasp(base_T_cam @ gg.poses()[0], gg.depths[0])
 
@@ -8,6 +8,8 @@ points (N, 3) in metres and colours (N, 3) in [0, 1] are in the camera frame (Op
 y down, z forward); `lims` crops in that frame, like the SDK's. Grasps come back in the camera
 frame, best first: move them with `gg.transform(base_T_cam)`, and execute one at the TCP pose
 `base_T_tcp_from_grasp` gives (robots/gripper.py states the TCP <-> grasp frame transform).
+`colors` may be None: the learned module then works from geometry alone (it is trained with
+colours dropped), and the analytic detector never reads them.
 """
 
 from __future__ import annotations
@@ -25,6 +27,10 @@ from dyngrasp.perception.cloud import PointCloud, crop, lims_mask, sparse_outlie
 
 
 DETECTORS = ("analytic", "learned")
+# Presets: (config file under configs/, detector). bin_picking is the best shipped for piles.
+PRESETS = {"bin_picking": ("configs/bin_picking.yaml", "learned"),
+           "cell": ("configs/cell.yaml", "learned"),
+           "analytic": ("configs/cell.yaml", "analytic")}
 
 
 def make_detector(cfg: PerceptionConfig, name: str, seed: int = 0):
@@ -50,6 +56,19 @@ class GraspDetector:
         self.cfg = cfg or PerceptionConfig()
         self.detector = make_detector(self.cfg, detector, seed)
         self.last_timing_ms: dict[str, float] = {}   # per stage, of the last call
+
+    @classmethod
+    def from_preset(cls, name: str = "bin_picking", seed: int = 0) -> GraspDetector:
+        """A shipped preset (PRESETS), found from the package, not the working directory:
+        `bin_picking` (learned, the bin-picking weights and checks), `cell` (learned, the
+        fish tank's), `analytic`."""
+        from dyngrasp.config import load_config  # noqa: PLC0415 - config loading reads YAML
+        from dyngrasp.learned.checkpoint import REPO_ROOT  # noqa: PLC0415 - torch is heavy
+
+        if name not in PRESETS:
+            raise PerceptionInputError(f"preset {name!r}: one of {tuple(PRESETS)}")
+        path, detector = PRESETS[name]
+        return cls(load_config(REPO_ROOT / path).perception, detector=detector, seed=seed)
 
     def get_grasp(self, points: np.ndarray, colors: np.ndarray | None = None, lims=None,
                   region_mask: np.ndarray | None = None, approach: np.ndarray | None = None,

@@ -65,7 +65,7 @@ class FramePerception:
 
     def _cloud(self, frame: RGBDFrame) -> tuple[PointCloud, int]:
         cloud = cloud_from_rgbd(frame.rgb, frame.depth, frame.K, self.camera.min_range_m,
-                                self.camera.max_range_m)
+                                self.camera.max_range_m, self.cfg.max_pixels)
         cloud = crop(cloud, self.cfg.lims_base, frame.base_T_cam)
         raw_points = len(cloud)
         cloud = cloud.select(outside_boxes(cloud.points, self.tcp_T_cam, self.cfg.self_filter_tcp))

@@ -77,10 +77,14 @@ def test_the_bin_world_lifts_a_box_held_between_the_pads_and_not_one_missed():
 
 
 def test_eval_grasps_end_to_end_clears_part_of_a_small_bin():
-    out = run_grasps(CellConfig(), "procedural", scenes=1, seed=0, per_scene=3, show_progress=False)
+    out = run_grasps(CellConfig(), "procedural", scenes=1, seed=0, per_scene=3, show_progress=False,
+                     detector="analytic")
     for key in ("scenes", "objects", "attempts", "top1_success_rate", "attempt_success_rate",
-                "object_success_rate", "completion_rate", "precision_at_k", "detector"):
+                "object_success_rate", "completion_rate", "precision_at_k", "detector",
+                "no_grasp", "per_object", "colors"):
         assert key in out
+    assert out["colors"] == "random"
+    assert sum(r["attempts"] for r in out["per_object"].values()) == out["attempts"]
     assert out["objects"] == 3 and 1 <= out["attempts"] <= 6
     assert out["object_success_rate"] >= 1 / 3
     assert set(out["precision_at_k"]) == {"1", "10", "50"}
@@ -88,7 +92,7 @@ def test_eval_grasps_end_to_end_clears_part_of_a_small_bin():
 
 def test_eval_grasps_under_the_papers_protocol_reports_the_operators_help():
     out = run_grasps(CellConfig(), "procedural", scenes=1, seed=0, per_scene=2, show_progress=False,
-                     protocol="paper")
+                     protocol="paper", detector="analytic")
     assert out["protocol"] == "paper" and out["objects"] == 2 and 1 <= out["attempts"] <= 6
     assert out["operator_put_back"] >= 0 and out["objects_out_of_bin"] == 0
     assert sum(out["scene_endings"].values()) == 1
@@ -99,6 +103,8 @@ def test_unknown_detector_and_protocol_are_refused():
         run_grasps(CellConfig(), detector="gsnet", scenes=1)
     with pytest.raises(DyngraspError, match="--protocol 'plate'"):
         run_grasps(CellConfig(), protocol="plate", scenes=1)
+    with pytest.raises(DyngraspError, match="--colors 'blue'"):
+        run_grasps(CellConfig(), colors="blue", scenes=1)
 
 
 def test_settle_steps_until_a_dropped_object_is_at_rest():

@@ -286,3 +286,26 @@ def test_association_weights_of_other_geometry_weights_are_refused():
     cfg = PerceptionConfig(learned=LearnedDetectorConfig(weights="weights/geometry_v2.pt",
                                                          association_weights=None))
     assert make_detector(cfg, "learned").embedder is None
+
+
+def test_colour_augmentations_repaint_per_object_and_drop_colours(tiny_data):
+    from dyngrasp.learned.dataset import GeometryDataset, augment_colors
+
+    frame = GeometryDataset(tiny_data[0]).frames[0]
+    drop = GeometryTrainConfig(data="x", color_dropout_p=1.0)
+    assert not augment_colors(frame, np.random.default_rng(0), drop).any()
+    repaint = GeometryTrainConfig(data="x", repaint_p=1.0, color_jitter=0.0)
+    rng = np.random.default_rng(1)
+    before_hue = {j: frame.colors[frame.obj == j].mean(0) for j in np.unique(frame.obj)}
+    cols = augment_colors(frame, rng, repaint)
+    changed = 0
+    for j in np.unique(frame.obj):
+        c = cols[frame.obj == j]
+        # One paint per object: every point's chroma points the same way (shading kept).
+        unit = c / np.maximum(np.linalg.norm(c, axis=1, keepdims=True), 1e-6)
+        bright = c.max(axis=1) > 0.05
+        assert np.allclose(unit[bright], unit[bright][0], atol=0.02)
+        changed += not np.allclose(c.mean(0), before_hue[j], atol=0.05)
+    assert changed >= 1
+    off = GeometryTrainConfig(data="x", color_jitter=0.0)
+    assert np.allclose(augment_colors(frame, rng, off), frame.colors)

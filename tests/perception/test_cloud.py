@@ -72,3 +72,22 @@ def test_self_filter_removes_the_gripper_and_keeps_the_target_between_the_pads()
     keep = outside_boxes(in_cam, tcp_T_cam, PerceptionConfig().self_filter_tcp)
     assert keep.tolist() == [False, False, False, True, True]
     assert in_cam[4, 2] < 0.112   # a depth cut at the pads' range drops the target as it closes
+
+
+def test_a_large_frame_is_read_at_a_stride_with_the_same_geometry():
+    from dyngrasp.perception.cloud import pixel_stride
+
+    assert pixel_stride(240, 320, 76_800) == 1 and pixel_stride(480, 640, 76_800) == 2
+    assert pixel_stride(720, 1280, 76_800) == 4 and pixel_stride(720, 1280, None) == 1
+    h, w = 480, 640
+    K = np.array([[500.0, 0, w / 2 - 0.5], [0, 500.0, h / 2 - 0.5], [0, 0, 1]])
+    v, u = np.mgrid[0:h, 0:w]
+    depth = (0.4 + 0.0002 * u + 0.0001 * v).astype(np.float32)   # a tilted plane
+    rgb = np.zeros((h, w, 3), np.uint8)
+    full = cloud_from_rgbd(rgb, depth, K)
+    strided = cloud_from_rgbd(rgb, depth, K, max_pixels=76_800)
+    assert len(strided) == len(full) // 4
+    # Every strided point is one of the frame's own points (pixel (2u', 2v')).
+    assert np.allclose(strided.points, full.points.reshape(h, w, 3)[::2, ::2].reshape(-1, 3), atol=1e-6)
+    a, b = voxel_downsample(full, 0.005), voxel_downsample(strided, 0.005)
+    assert len(b) >= 0.93 * len(a)   # voxels the plane only grazes may miss a strided pixel
