@@ -1,5 +1,5 @@
-# The default simulated cell. Every field is optional: omitted fields take the paper's /
-# DESIGN.md's numbers (see dyngrasp/config.py). Unknown or out-of-range fields are errors.
+# The default simulated cell. Every field is optional: omitted fields take the paper's
+# numbers or the ones measured here (see dyngrasp/config.py). Unknown or out-of-range fields are errors.
 name: rizon4
 robot:
   gripper:

@@ -20,7 +20,7 @@ EPILOG = """examples:
 
 def _bench_motion(args: argparse.Namespace) -> int:
     from dyngrasp.eval import bench_motion
-    from dyngrasp.eval.reporting import emit
+    from dyngrasp.output import emit
 
     cfg = load_config(args.config)
     result = bench_motion.run(cfg, ticks=args.ticks, ik_targets=args.ik_targets,
@@ -31,7 +31,7 @@ def _bench_motion(args: argparse.Namespace) -> int:
 
 def _bench_perception(args: argparse.Namespace) -> int:
     from dyngrasp.eval import bench_perception
-    from dyngrasp.eval.reporting import emit
+    from dyngrasp.output import emit
 
     cfg = load_config(args.config)
     if args.sizes:
@@ -54,7 +54,7 @@ def _bench_perception(args: argparse.Namespace) -> int:
 
 def _bench_labels(args: argparse.Namespace) -> int:
     from dyngrasp.eval import bench_labels
-    from dyngrasp.eval.reporting import emit
+    from dyngrasp.output import emit
 
     emit(bench_labels.run(load_config(args.config), args.object, args.seed), args.json,
          "dyngrasp bench labels")
@@ -66,7 +66,7 @@ def _data_generate(args: argparse.Namespace) -> int:
 
     from dyngrasp.config import DataConfig
     from dyngrasp.data.generate import default_data_dir, generate
-    from dyngrasp.eval.reporting import emit
+    from dyngrasp.output import emit
 
     data = load_config(args.data_config, DataConfig)
     overrides = {k: v for k, v in (("scenes", args.scenes), ("pool_objects", args.pool),
@@ -86,7 +86,7 @@ def _train_geometry(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from dyngrasp.config import GeometryTrainConfig
-    from dyngrasp.eval.reporting import emit
+    from dyngrasp.output import emit
     from dyngrasp.learned.train import train
 
     cfg = load_config(args.config, GeometryTrainConfig)
@@ -103,7 +103,7 @@ def _train_association(args: argparse.Namespace) -> int:
 
     from dyngrasp.association.train import train
     from dyngrasp.config import AssociationTrainConfig
-    from dyngrasp.eval.reporting import emit
+    from dyngrasp.output import emit
 
     cfg = load_config(args.config, AssociationTrainConfig)
     overrides = {k: v for k, v in (("data", args.data), ("out", args.out), ("steps", args.steps),
@@ -117,7 +117,7 @@ def _train_association(args: argparse.Namespace) -> int:
 
 
 def _eval_tracking(args: argparse.Namespace) -> int:
-    from dyngrasp.eval.reporting import emit
+    from dyngrasp.output import emit
     from dyngrasp.eval.tracking import TRACKERS, run_tracking
 
     trackers = tuple(args.trackers.split(",")) if args.trackers else TRACKERS
@@ -132,7 +132,7 @@ def _eval_tracking(args: argparse.Namespace) -> int:
 
 def _bench_service(args: argparse.Namespace) -> int:
     from dyngrasp.eval import bench_service
-    from dyngrasp.eval.reporting import emit
+    from dyngrasp.output import emit
 
     result = bench_service.run(load_config(args.config), args.duration, args.frames, args.flood_hz,
                                args.seed, args.endpoint)
@@ -151,8 +151,8 @@ def _eval_grasps(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from dyngrasp.eval.grasps import run_grasps
-    from dyngrasp.eval.reporting import emit, progress
-    from dyngrasp.learned.checkpoint import resolve
+    from dyngrasp.output import emit, progress
+    from dyngrasp.paths import resolve
 
     config = args.config or resolve("configs/bin_picking.yaml")
     if args.config is None:
@@ -174,15 +174,16 @@ def _eval_catch(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from dyngrasp.eval import catch
-    from dyngrasp.eval.reporting import emit
+    from dyngrasp.output import emit
+    from dyngrasp.presets import with_overrides
 
     if args.replay:
         result = catch.replay(Path(args.replay))
     else:
-        cfg = catch.with_overrides(load_config(args.config), count=args.fish,
-                                   speed_scale=args.speed_scale, friction=args.friction,
-                                   perception=args.perception, tracker=args.tracker,
-                                   predictor=args.predictor)
+        cfg = with_overrides(load_config(args.config), count=args.fish,
+                             speed_scale=args.speed_scale, friction=args.friction,
+                             perception=args.perception, tracker=args.tracker,
+                             predictor=args.predictor)
         out = Path(args.out) if args.out else None
         result = catch.run_catch(cfg, args.episodes, args.seed, args.time_limit, out,
                                  Path(args.report) if args.report else None,
@@ -194,7 +195,7 @@ def _eval_catch(args: argparse.Namespace) -> int:
 
 
 def _cell(args: argparse.Namespace):
-    from dyngrasp.eval.catch import with_overrides
+    from dyngrasp.presets import with_overrides
 
     return with_overrides(load_config(args.config), endpoint=getattr(args, "endpoint", None),
                           count=getattr(args, "fish", None),
@@ -206,7 +207,7 @@ def _cell(args: argparse.Namespace):
 def _demo(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from dyngrasp.eval.reporting import emit
+    from dyngrasp.output import emit
     from dyngrasp.service.demo import run_demo
 
     result = run_demo(_cell(args), args.episodes, args.seed, args.time_limit, Path(args.out),
@@ -258,7 +259,7 @@ def _router(args: argparse.Namespace) -> int:
 
     import zenoh
 
-    from dyngrasp.eval.reporting import progress
+    from dyngrasp.output import progress
     from dyngrasp.service.session import router_config
 
     cfg = _cell(args)

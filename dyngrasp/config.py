@@ -1,6 +1,6 @@
 """Typed, validated configuration. Configs are data: loaded and checked once, then passed down.
 
-Every section has the paper's / DESIGN.md's numbers as defaults, so an empty YAML file is a
+Every section has the paper's numbers (or the ones measured here) as defaults, so an empty YAML file is a
 valid cell. An unknown or out-of-range field raises ConfigError naming the file and the field.
 """
 
@@ -90,6 +90,10 @@ class TankConfig(_Section):
     bin_size_xy: tuple[PositiveFloat, PositiveFloat] = (0.30, 0.22)
     fluid_density: float = Field(1000.0, ge=0)
     fluid_viscosity: float = Field(0.0009, ge=0)
+    # The open pads reach 5 cm either side of the TCP: nearer a wall a finger meets the wall or
+    # a fish turning away from it (seeds 0-4, 8 fish: 0.02 gave 40/45 attempts, 0.06 40/42).
+    target_margin_m: float = Field(0.06, ge=0, description=(
+        "The simulated cell's task region is the water volume shrunk by this at the walls."))
 
     @property
     def water_z(self) -> float:
@@ -239,31 +243,8 @@ class AssociationTrackerConfig(_Section):
         "Only grasps within gate_m of the predicted target compete (beyond the paper: stops "
         "switches between two similar fish)."))
     gate_m: float = Field(0.05, gt=0, le=1.0, description="Gate radius about the prediction (m).")
-    distance_weight: float = Field(0.0, ge=0, le=10, description=(
-        "With gate, each grasp's correspondence less this times its distance from the "
-        "prediction over gate_m: of two look-alikes in the gate (two identical fish crossing) "
-        "the one where the target is expected wins. 0: similarity alone decides."))
     min_similarity: float = Field(0.5, ge=-1, le=1, description=(
         "Best cosine correspondence below this: the target is not in the frame."))
-    lookalike_across_m: float | None = Field(None, gt=0, le=0.5, description=(
-        "With gate: a grasp above min_similarity this far or farther across the target's "
-        "closing direction from where it is expected lies on another object alongside (two "
-        "identical fish passing): the frame is ambiguous, no pick, the track coasts on its "
-        "prediction. Halves crossing switches on `eval tracking` and loses more tracks in a "
-        "catch. None: the best pick stands."))
-    lookalike_coast_s: float | None = Field(None, gt=0, le=5, description=(
-        "With lookalike_across_m: an ambiguous frame keeps the track this long since the "
-        "target was last picked (the target is there, beside a look-alike) where an unseen "
-        "target is dropped after controller.lost_after_s. None: lost_after_s."))
-
-    @model_validator(mode="after")
-    def _lookalike_needs_the_gate(self) -> AssociationTrackerConfig:
-        if self.lookalike_across_m is not None and not self.gate:
-            raise ValueError("lookalike_across_m needs gate: true (it measures from where "
-                             "the target is expected)")
-        if self.lookalike_coast_s is not None and self.lookalike_across_m is None:
-            raise ValueError("lookalike_coast_s needs lookalike_across_m")
-        return self
 
 
 class ControllerConfig(_Section):
@@ -293,12 +274,8 @@ class ControllerConfig(_Section):
     object_centre: bool = Field(True, description=(
         "Measure the tracked grasp at the centre of its object, not where it lies: a single "
         "grasp slides along a moving body from frame to frame. False: the paper's."))
-    object_source: Literal["cloud", "grasps"] = Field("cloud", description=(
-        "With object_centre, the object measured as: cloud, the segment of the cloud the grasp "
-        "lies on (its centre and long axis, from perception); grasps, the grasps connected to "
-        "it. A perception that reports no segments (oracle) falls back to grasps."))
     object_seen_end: bool = Field(True, description=(
-        "With object_source cloud: a segment that the edge of view cuts at one end (a wrist "
+        "A segment that the edge of view cuts at one end (a wrist "
         "camera close over a long object) is centred from its seen end and the object's length "
         "in this track's uncut views; its centroid would slide toward the seen end."))
     speed_max_gap_s: float = Field(0.25, gt=0, le=2, description=(
@@ -321,11 +298,7 @@ class ControllerConfig(_Section):
         "measurement: the prediction 0.4 s ahead is poor then). None: the paper's."))
     trigger_check_period_s: float = Field(0.01, gt=0, le=1, description=(
         "Line 18 is also checked this often between perception frames (the TCP gets there "
-        "later), and the pre-grasp (with lead_s, the grasp too) moved to the new prediction."))
-    lead_s: float | None = Field(None, ge=0, le=1, description=(
-        "How far ahead of the predicted grasp the TCP is sent (pre-grasp, line 18, grasp). "
-        "None: the paper's, the gripper's closing time plus descend_time_s (the TCP waits where "
-        "the fish will be); small: the TCP moves with the fish and closes on it there."))
+        "later), and the pre-grasp moved to the new prediction."))
     perception_latency_s: float = Field(0.06, ge=0, le=2, description=(
         "Frame capture -> grasps ready in `eval catch`, at the least (a frame whose compute takes "
         "longer takes that): a camera frame period (33 ms) plus the learned perception's median "
@@ -339,11 +312,11 @@ class ControllerConfig(_Section):
         "The grasp goal (not the pre-grasp) this much further along the approach than the "
         "detected grasp's depth: the camera sees a fish's back (or the water above it), and "
         "at the detected depth the fingertips stopped level with its centre and pushed it "
-        "off its top half. Camera perception only: the oracle's grasps are at the true "
-        "centre. 0: the detected depth (the paper's)."))
+        "off its top half. 0: the detected depth (the paper's; the oracle preset's, whose "
+        "grasps are at the true centre)."))
     refine_while_grasping: bool = Field(False, description=(
         "Keep measuring the target while the TCP descends and the fingers close (the paper's). "
-        "False: the prediction made at line 18 stands (the goal still moves on it with lead_s); "
+        "False: the prediction made at line 18 stands; "
         "a wrist camera that close sees only the object's far end, inside its minimum range."))
     lift_height_m: float = Field(0.15, gt=0.05, le=0.5, description="Above the water surface.")
     max_approach_tilt_deg: float = Field(30.0, gt=0, le=90, description="Grasps steeper are ignored.")
@@ -359,9 +332,6 @@ class ControllerConfig(_Section):
     lost_after_s: float = Field(0.3, ge=0, le=2, description=(
         "A target unseen this long is lost (paper: 0, at once); meanwhile the prediction coasts."))
     empty_grasp_width_m: float = Field(0.004, ge=0, description="Closed narrower: nothing held.")
-    # The open pads reach 5 cm either side of the TCP: nearer a wall a finger meets the wall or
-    # a fish turning away from it (seeds 0-4, 8 fish: 0.02 gave 40/45 attempts, 0.06 40/42).
-    workspace_margin_m: float = Field(0.06, ge=0, description="Shrinks the tank for target choice.")
     # Camera grasps jitter by centimetres from frame to frame (which grasps of a body the
     # detector returns, their angle bins): smoothed harder than the oracle's exact poses.
     # Fish swim along their bodies (sideways speed ~0): both filters extrapolate along the
@@ -370,9 +340,8 @@ class ControllerConfig(_Section):
     kalman: KalmanConfig = Field(KalmanConfig(position_noise_m=0.03, accel_noise=0.3, yaw_noise_rad=0.3,
                                               yaw_accel_noise=0.5, motion="along_axis",
                                               across_noise_m=0.005, speed_noise_mps=0.03), description=(
-        "The filter for camera perception (analytic, learned)."))
-    kalman_oracle: KalmanConfig = Field(KalmanConfig(motion="along_axis"), description=(
-        "The filter for the oracle baseline."))
+        "The Kalman predictor's filter (tuned for camera perception; configs/oracle.yaml has "
+        "the oracle baseline's)."))
 
     @model_validator(mode="before")
     @classmethod
@@ -442,13 +411,13 @@ class LearnedDetectorConfig(_Section):
         "friction on the observed points (the analytic detector's test), and rank again; a grasp "
         "that fails goes last. For picking from piles (top-1 80% -> 85% on 400 bins; on in "
         "configs/bin_picking.yaml); off by default because fish tracking lost accuracy with it "
-        "(docs/benchmarks.md, session 14)."))
+        "(docs/history.md)."))
     shadow_check: bool = Field(False, description=(
         "With collision detection, also drop grasps with a finger behind an observed point "
         "(along the camera's ray) that is not between the pads: inside a neighbour the single "
         "view shows only the top of. For piles (with friction_check, top-1 +1 point on 400 bins); "
         "on in configs/bin_picking.yaml; off by default because fish catching lost by it "
-        "(docs/benchmarks.md, session 14)."))
+        "(docs/history.md)."))
     half_turn_average: bool = Field(False, description=(
         "Run the network a second time on the cloud turned half a turn about the optical axis "
         "and average the two passes' grasp scores, widths and stable scores (test-time "
@@ -509,6 +478,9 @@ class AssociationTrainConfig(_Section):
     fish_sequences: int = Field(60, ge=0, le=10000, description=(
         "Swimming-fish sequences (half of them crossing pairs), from their own seed stream."))
     fish_duration_s: float = Field(4.0, gt=0, le=120)
+    fish_colors: Literal["own", "random"] = Field("own", description=(
+        "Fish kinds in their own colours, or each sequence painting each kind a random colour "
+        "(the same within the sequence), so the module learns to compare colours, not a palette."))
     out: str = Field("runs/association", description="Pairs cache, checkpoints, metrics.jsonl.")
     steps: int = Field(6000, ge=1, le=10_000_000)
     lr: float = Field(1e-3, gt=0, le=1, description="Adam; poly decay (paper).")
@@ -665,8 +637,27 @@ class ServiceConfig(_Section):
         return self
 
 
+class TaskConfig(_Section):
+    """What the cell is for (base frame, m): target region, drop point, surface height.
+
+    A real cell fills this in; the simulated cell's comes from `sim.tank` when it is left out."""
+
+    target_region: BoxConfig = Field(..., description="Grasps outside this box are ignored.")
+    drop_xyz: Vec3 = Field(..., description="Where the TCP releases a caught object (top-down).")
+    surface_z: float = Field(..., description="Lifts go lift_height_m above this height.")
+
+    @staticmethod
+    def of_tank(tank: TankConfig) -> TaskConfig:
+        """The simulated tank's task: its water volume less target_margin_m at the walls, up
+        to 5 cm over the surface; the drop 25 cm over the surface above the bin."""
+        (cx, cy), (sx, sy), m = tank.center_xy, tank.size_xy, tank.target_margin_m
+        return TaskConfig(target_region=BoxConfig(min_xyz=(cx - sx / 2 + m, cy - sy / 2 + m, tank.floor_z),
+                                                  max_xyz=(cx + sx / 2 - m, cy + sy / 2 - m, tank.water_z + 0.05)),
+                          drop_xyz=(*tank.bin_center_xy, tank.water_z + 0.25), surface_z=tank.water_z)
+
+
 class CellConfig(_Section):
-    """One robot cell: robot, simulated world and motion stack."""
+    """One robot cell: robot, task, simulated world and motion stack."""
 
     name: str = Field("rizon4", pattern=r"^[A-Za-z0-9_\-]+$")
     robot: RobotConfig = RobotConfig()
@@ -677,6 +668,20 @@ class CellConfig(_Section):
     controller: ControllerConfig = ControllerConfig()
     perception: PerceptionConfig = PerceptionConfig()
     service: ServiceConfig = ServiceConfig()
+    task: TaskConfig | None = Field(None, description=(
+        "The cell's task region, drop point and surface; None: the simulated tank's (`sim.tank`)."))
+
+    @model_validator(mode="before")
+    @classmethod
+    def _task_of_the_tank(cls, data: Any) -> Any:
+        if not isinstance(data, dict) or data.get("task") is not None:
+            return data
+        try:
+            tank = _field(_field(data, "sim", {}), "tank", {})
+            tank = tank if isinstance(tank, TankConfig) else TankConfig.model_validate(tank)
+        except ValidationError:
+            return data   # the sim section's own errors are reported by its validation
+        return {**data, "task": TaskConfig.of_tank(tank)}
 
     @model_validator(mode="before")
     @classmethod

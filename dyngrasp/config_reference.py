@@ -7,6 +7,7 @@ import json
 import typing
 
 from pydantic import BaseModel
+from pydantic_core import PydanticUndefined
 
 from dyngrasp.config import CellConfig
 
@@ -35,6 +36,8 @@ def _constraints(field) -> str:
 
 
 def _default(value) -> str:
+    if value is PydanticUndefined:
+        return "(required)"
     if isinstance(value, BaseModel):
         value = value.model_dump(mode="json")
     elif isinstance(value, tuple) and value and isinstance(value[0], BaseModel):
@@ -50,6 +53,10 @@ def _section(model: type[BaseModel], path: str, out: list[str]) -> None:
         if isinstance(ann, type) and issubclass(ann, BaseModel):
             nested.append((name, ann))
             continue
+        # An optional section (`X | None`): its row says so, its fields follow as a section.
+        models = [a for a in typing.get_args(ann) if isinstance(a, type) and issubclass(a, BaseModel)]
+        if len(models) == 1 and type(None) in typing.get_args(ann):
+            nested.append((name, models[0]))
         cells = [f"`{name}`", _type_name(ann), _default(field.default), _constraints(field),
                  field.description or ""]
         # A "|" in a cell (a union type, a pattern's alternatives) would split it: escaped.

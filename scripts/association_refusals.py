@@ -20,51 +20,39 @@ import numpy as np
 
 from dyngrasp.config import load_config
 from dyngrasp.control.trackers import AssociationTracker
-from dyngrasp.eval.catch import CatchEpisode, with_overrides
+from dyngrasp.eval.catch import CatchEpisode
+from dyngrasp.presets import with_overrides
 
 OFF_FISH_M = 0.05    # a prediction this far from every fish is off
 ON_FISH_M = 0.06     # a grasp this near a fish's centre is on it
 
 
-class RecordingTracker:
-    """Passes every call to `inner` (an AssociationTracker) and records each pick with the
-    similarities and distances it was chosen from, and the truth of the fish nearest the
-    position it was shown."""
+def recorder(episode: CatchEpisode, rows: list[dict]):
+    """An observer of the controller that records each association pick with the similarities
+    and distances it was chosen from, and the truth of the fish nearest the position it was
+    shown."""
+    tracker: AssociationTracker = episode.controller.tracker
 
-    def __init__(self, inner: AssociationTracker, episode: CatchEpisode, rows: list[dict]):
-        self.inner, self.episode, self.rows = inner, episode, rows
-        self.name = inner.name
-
-    @property
-    def coast_s(self) -> float | None:
-        return self.inner.coast_s
-
-    def reset(self) -> None:
-        self.inner.reset()
-
-    def start(self, feature: np.ndarray) -> None:
-        self.inner.start(feature)
-
-    def select(self, grasps, features, previous_base_T_grasp):
-        similarity = None if len(grasps) == 0 else self.inner.correspondence(features)
-        idx = self.inner.select(grasps, features, previous_base_T_grasp)
-        if similarity is not None:
-            self.rows.append(self._row(grasps, similarity, previous_base_T_grasp[:3, 3], idx))
-        return idx
-
-    def _row(self, grasps, similarity: np.ndarray, expected: np.ndarray, idx: int | None) -> dict:
-        fish = np.array([f.world_T_fish[:3, 3] for f in self.episode.tank.truth.fish()])
+    def observe(kind: str, d: dict) -> None:
+        grasps = d.get("grasps")
+        if kind != "associated" or grasps is None or len(grasps) == 0:
+            return
+        similarity = tracker.last_correspondence
+        expected, idx = d["expected"][:3, 3], d["picked"]
+        fish = np.array([f.world_T_fish[:3, 3] for f in episode.tank.truth.fish()])
         off = np.linalg.norm(fish[:, :2] - expected[:2], axis=1)
         k = int(np.argmin(off))
-        d = np.linalg.norm(grasps.translations - expected, axis=1)
+        dist = np.linalg.norm(grasps.translations - expected, axis=1)
         on_fish = np.linalg.norm(grasps.translations[:, :2] - fish[k, :2], axis=1) < ON_FISH_M
-        in_gate = d <= self.inner.cfg.gate_m
-        return {"seed": self.episode.seed, "t": self.episode.tank.time_s, "picked": idx is not None,
-                "off_fish_m": float(off[k]), "on_fish": int(on_fish.sum()), "in_gate": int(in_gate.sum()),
-                "similarity_pick": None if idx is None else float(similarity[idx]),
-                "similarity_gate": float(similarity[in_gate].max()) if in_gate.any() else None,
-                "on_fish_similarity": float(similarity[on_fish].max()) if on_fish.any() else None,
-                "on_fish_distance_m": float(d[on_fish].min()) if on_fish.any() else None}
+        in_gate = dist <= tracker.cfg.gate_m
+        rows.append({"seed": episode.seed, "t": episode.tank.time_s, "picked": idx is not None,
+                     "off_fish_m": float(off[k]), "on_fish": int(on_fish.sum()), "in_gate": int(in_gate.sum()),
+                     "similarity_pick": None if idx is None else float(similarity[idx]),
+                     "similarity_gate": float(similarity[in_gate].max()) if in_gate.any() else None,
+                     "on_fish_similarity": float(similarity[on_fish].max()) if on_fish.any() else None,
+                     "on_fish_distance_m": float(dist[on_fish].min()) if on_fish.any() else None})
+
+    return observe
 
 
 def cause(row: dict, floor: float) -> str:
@@ -90,7 +78,7 @@ def main() -> None:
     rows: list[dict] = []
     for seed in args.seeds:
         ep = CatchEpisode(cfg, seed, args.time_limit)
-        ep.controller.tracker = RecordingTracker(ep.controller.tracker, ep, rows)
+        ep.controller.observers.append(recorder(ep, rows))
         result = ep.run()
         print(f"seed {seed}: {sum(a.caught for a in result.attempts)}/{len(result.attempts)} "
               f"attempts caught, {result.lost_tracks} lost tracks", file=sys.stderr)

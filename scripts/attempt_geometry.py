@@ -18,7 +18,8 @@ import json
 import numpy as np
 
 from dyngrasp.config import CellConfig
-from dyngrasp.eval.catch import CatchEpisode, with_overrides
+from dyngrasp.eval.catch import CatchEpisode
+from dyngrasp.presets import with_overrides
 
 
 def fish_in_tcp(episode: CatchEpisode, fish_id: int) -> dict:

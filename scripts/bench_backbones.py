@@ -2,7 +2,7 @@
 
     .venv/bin/python scripts/bench_backbones.py [--points 8000] [--threads 2]
 
-Candidates (DESIGN.md section 5): the 2D U-Net on the rasterised cloud (ours), a two-layer
+Candidates: the 2D U-Net on the rasterised cloud (ours), a two-layer
 PointNet++ (set abstraction with KD-tree neighbours, pure torch), and a dense 3D U-Net on a
 cropped voxel grid. Each is timed as inference (no grad), median of 10 after 3 warm-ups,
 including what it needs besides the network (raster, neighbour search, voxelising).

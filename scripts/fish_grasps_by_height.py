@@ -17,7 +17,7 @@ import mujoco
 import numpy as np
 
 from dyngrasp.config import CellConfig, parse_config
-from dyngrasp.eval.catch import with_overrides
+from dyngrasp.presets import with_overrides
 from dyngrasp.eval.fish_sequences import ArmHolder, fish_of
 from dyngrasp.perception.factory import make_perception
 from robots.model import RobotModel

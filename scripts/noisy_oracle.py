@@ -19,7 +19,8 @@ from dataclasses import replace
 import numpy as np
 
 from dyngrasp.config import CellConfig
-from dyngrasp.eval.catch import CatchEpisode, aggregate, with_overrides
+from dyngrasp.eval.catch import CatchEpisode, aggregate
+from dyngrasp.presets import with_overrides
 from dyngrasp.geometry import inv_T, rot_z
 from dyngrasp.grasp import GraspGroup
 
@@ -62,7 +63,7 @@ def main() -> None:
     cfg = with_overrides(CellConfig(), count=args.fish, perception="oracle")
     if args.camera_filter:
         cfg = cfg.model_copy(update={"controller": cfg.controller.model_copy(
-            update={"kalman_oracle": cfg.controller.kalman})})
+            update={"kalman": CellConfig().controller.kalman})})
     episodes = []
     for seed in args.seeds:
         episode = CatchEpisode(cfg, seed, args.time_limit)

@@ -27,34 +27,27 @@ import yaml
 
 from dyngrasp.config import KalmanConfig, load_config
 from dyngrasp.control.predictors import KalmanPredictor
-from dyngrasp.eval.catch import CatchEpisode, with_overrides
+from dyngrasp.eval.catch import CatchEpisode
+from dyngrasp.presets import with_overrides
 
 
-class LoggingPredictor:
-    """Passes everything to `inner` and records each update with the truth of the fish nearest
-    the measurement at its stamp."""
+def logger(episode: CatchEpisode, log: list[dict]):
+    """An observer of the controller that records each predictor update with the truth of the
+    fish nearest the measurement at its stamp."""
 
-    def __init__(self, inner, episode: CatchEpisode, log: list[dict]):
-        self.inner, self.episode, self.log = inner, episode, log
-        self.name, self.track = inner.name, 0
-
-    def reset(self) -> None:
-        self.track += 1
-        self.inner.reset()
-
-    def update(self, stamp_s, position, yaw, speed=None) -> bool:
-        now = self.episode.tank.time_s
-        fish = self.episode.tank.truth.fish()
+    def observe(kind: str, d: dict) -> None:
+        if kind != "measured":
+            return
+        now, stamp_s, position, speed = episode.tank.time_s, d["stamp_s"], d["position"], d["speed"]
+        fish = episode.tank.truth.fish()
         at_stamp = [f.world_T_fish[:3, 3] + f.velocity * (stamp_s - now) for f in fish]
         k = int(np.argmin([np.linalg.norm(p[:2] - position[:2]) for p in at_stamp]))
-        self.log.append({
-            "track": self.track, "stamp": stamp_s, "now": now, "position": np.asarray(position).tolist(),
-            "yaw": float(yaw), "speed": None if speed is None else [speed[0], np.asarray(speed[1]).tolist()],
-            "state": self.episode.controller.state.value, "fish": fish[k].fish_id})
-        return self.inner.update(stamp_s, position, yaw, speed)
+        log.append({
+            "track": d["track"], "stamp": stamp_s, "now": now, "position": np.asarray(position).tolist(),
+            "yaw": float(d["yaw"]), "speed": None if speed is None else [speed[0], np.asarray(speed[1]).tolist()],
+            "state": episode.controller.state.value, "fish": fish[k].fish_id})
 
-    def predict(self, at_s):
-        return self.inner.predict(at_s)
+    return observe
 
 
 def log_episodes(args) -> None:
@@ -63,7 +56,7 @@ def log_episodes(args) -> None:
     for seed in args.seeds:
         ep = CatchEpisode(cfg, seed, args.time_limit)
         inputs: list[dict] = []
-        ep.controller.predictor = LoggingPredictor(ep.controller.predictor, ep, inputs)
+        ep.controller.observers.append(logger(ep, inputs))
         result = ep.run()
         episodes.append({"seed": seed, "inputs": inputs, "trace_t": result.trace.t,
                          "trace_fish_xy": result.trace.fish_xy})

@@ -3,11 +3,15 @@ nothing in the product path (perception, association, control) may read it."""
 
 from __future__ import annotations
 
+import threading
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
+from dyngrasp.exceptions import MessageError
+from dyngrasp.service.session import from_json
 from sim_fish.fish import FishSchool
 from sim_fish.scene import fish_shape
 
@@ -70,3 +74,37 @@ class TruthSnapshot:
 
     def fish(self) -> list[FishState]:
         return self._fish
+
+
+class TruthFeed:
+    """The last few `sim/truth` snapshots by stamp; `fish()` reads the one `select`ed."""
+
+    def __init__(self, keep: int = 8):
+        self._by_stamp: OrderedDict[int, list[dict]] = OrderedDict()
+        self._keep, self._lock = keep, threading.Lock()
+        self._current = TruthSnapshot([])
+        self.malformed = 0
+
+    def __call__(self, sample) -> None:
+        """A zenoh Sample of `sim/truth` (malformed ones are counted and dropped)."""
+        try:
+            d = from_json(sample.payload.to_bytes())
+            stamp, fish = int(d["stamp_ns"]), list(d["fish"])
+        except (MessageError, KeyError, TypeError, ValueError):
+            self.malformed += 1
+            return
+        with self._lock:
+            self._by_stamp[stamp] = fish
+            while len(self._by_stamp) > self._keep:
+                self._by_stamp.popitem(last=False)
+
+    def select(self, stamp_ns: int) -> bool:
+        with self._lock:
+            fish = self._by_stamp.get(stamp_ns)
+        if fish is None:
+            return False
+        self._current = TruthSnapshot(fish)
+        return True
+
+    def fish(self):
+        return self._current.fish()

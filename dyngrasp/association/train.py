@@ -16,7 +16,7 @@ import numpy as np
 import torch
 from scipy.spatial.transform import Rotation
 
-from dyngrasp.association.data import PairSet, build_pairs, load_pairs, save_pairs
+from dyngrasp.data.association_pairs import PairSet, build_pairs, load_pairs, save_pairs
 from dyngrasp.association.distance import grasp_distances
 from dyngrasp.association.embedder import FORMAT
 from dyngrasp.association.inputs import AssociationInputs
@@ -25,7 +25,7 @@ from dyngrasp.association.network import AssociationNet, AssociationShape
 from dyngrasp.config import AssociationTrainConfig, CellConfig
 from dyngrasp.learned.checkpoint import resume_training, save_training_state, save_weights
 
-PAIR_KEYS = ("data", "geometry_weights", "fish_sequences", "fish_duration_s", "seed")
+PAIR_KEYS = ("data", "geometry_weights", "fish_sequences", "fish_duration_s", "fish_colors", "seed")
 
 
 def pairs_for(cfg: AssociationTrainConfig, cell: CellConfig, progress: bool) -> PairSet:

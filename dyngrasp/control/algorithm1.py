@@ -10,19 +10,18 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import dataclass, field
 from enum import Enum
-from typing import Callable
+from typing import Any, Callable
 
 import numpy as np
 
 from dyngrasp.config import ControllerConfig, GripperConfig
-from dyngrasp.control.centring import (lies_along, long_axis_yaw, mean_yaw, object_grasps,
-                                      seen_end_speed)
+from dyngrasp.control.grasp_poses import level_grasp, pregrasp_pose, trigger_reached, wrist_yaw_goal
 from dyngrasp.control.predictors import Prediction, Predictor, unwrap_half_turn
 from dyngrasp.control.safety import WorkspaceBox
+from dyngrasp.control.target_estimate import TargetEstimator
 from dyngrasp.control.trackers import Tracker
-from dyngrasp.geometry import make_T, rot_z, rotation_angle, tool_yaw, top_down_R, wrap_angle
+from dyngrasp.geometry import rot_z, tool_yaw, top_down_R
 from dyngrasp.perception.base import PerceptionResult
-from dyngrasp.perception.object_row import AXIS, CUT, EXTENT, OBJECT_DIM
 from robots.gripper import base_T_tcp_from_grasp
 
 
@@ -51,55 +50,23 @@ class MotionGoal:
     twist: np.ndarray
 
 
-def pregrasp_pose(base_T_tcp_grasp: np.ndarray, distance_m: float) -> np.ndarray:
-    """Pre-grasp TCP pose: `distance_m` back along the approach, rotation kept about z only."""
-    yaw = tool_yaw(base_T_tcp_grasp[:3, :3])
-    p = base_T_tcp_grasp[:3, 3] - base_T_tcp_grasp[:3, 2] * distance_m
-    return make_T(top_down_R(yaw), p)
+@dataclass(frozen=True)
+class ControllerOutput:
+    """What one `step` decided (base frame): the goal to servo to, the gripper command on the
+    tick it changes ("close", "open", else None), the state, the tracked grasp and where the
+    predictor has it (None when not tracking)."""
+
+    goal: MotionGoal
+    gripper_action: str | None
+    state: State
+    target: np.ndarray | None
+    prediction: Prediction | None
 
 
-def level_grasp(base_T_grasp: np.ndarray) -> np.ndarray:
-    """The grasp turned to approach straight down (base -z), its closing axis levelled: same
-    grasp point, same yaw (graspnetAPI frame: x approach, y closing, z height)."""
-    closing = base_T_grasp[:3, 1].copy()
-    closing[2] = 0.0
-    norm = float(np.linalg.norm(closing))
-    if norm < 1e-6:   # closing straight up or down: no yaw to keep
-        return base_T_grasp.copy()
-    approach = np.array([0.0, 0.0, -1.0])
-    closing /= norm
-    level = base_T_grasp.copy()
-    level[:3, :3] = np.column_stack([approach, closing, np.cross(approach, closing)])
-    return level
-
-
-def trigger_reached(base_T_tcp_pred: np.ndarray, base_T_tcp_now: np.ndarray,
-                    cfg: ControllerConfig) -> bool:
-    """Line 18: dt < delta_t, dxy < delta_t_xOy and dR < delta_R between prediction and TCP.
-
-    dR is taken to the pre-grasp orientation of the prediction (top-down at its yaw), which is
-    what the TCP servoes to before the trigger: a grasp tilted by more than delta_R would
-    otherwise never trigger."""
-    d = base_T_tcp_pred[:3, 3] - base_T_tcp_now[:3, 3]
-    aim = pregrasp_pose(base_T_tcp_pred, 0.0)[:3, :3]
-    return bool(np.linalg.norm(d) < cfg.trigger_distance_m
-                and np.linalg.norm(d[:2]) < cfg.trigger_xy_distance_m
-                and rotation_angle(aim, base_T_tcp_now[:3, :3]) < np.radians(cfg.trigger_angle_deg))
-
-
-def wrist_yaw_goal(yaw: float, wrist_yaw: float, neutral_yaw: float, limit_rad: float,
-                   max_step_rad: float = np.radians(60)) -> float:
-    """The tool yaw to servo to for a grasp at `yaw` (rad, either half turn: the gripper is
-    symmetric). The half turn nearer the wrist, unless that turns the wrist more than
-    limit_rad from neutral (its joint would run into its stop): then the other one, reached
-    through neutral at most max_step_rad per goal so the wrist cannot unwind the wrong way."""
-    y = unwrap_half_turn(yaw, wrist_yaw)
-    rel = float(wrap_angle(y - neutral_yaw))
-    if abs(rel) <= limit_rad:
-        return y
-    target = rel - np.sign(rel) * np.pi                    # the other half turn, nearer neutral
-    now = float(wrap_angle(wrist_yaw - neutral_yaw))
-    return neutral_yaw + now + float(np.clip(target - now, -max_step_rad, max_step_rad))
+# An observer is called with what the controller measured or picked: ("measured", {stamp_s,
+# position, yaw, speed, track}) per predictor update, ("associated", {grasps, features,
+# expected, picked}) per tracker pick. For scripts and logs; it must not change anything.
+Observer = Callable[[str, dict[str, Any]], None]
 
 
 class DynamicGraspController:
@@ -107,11 +74,14 @@ class DynamicGraspController:
 
     def __init__(self, cfg: ControllerConfig, gripper: GripperConfig, tracker: Tracker,
                  predictor: Predictor, target_region: WorkspaceBox, base_T_ready: np.ndarray,
-                 base_T_drop: np.ndarray, water_z: float,
+                 base_T_drop: np.ndarray, surface_z: float,
                  on_event: Callable[[Event], None] | None = None):
         self.cfg, self.gripper_cfg = cfg, gripper
         self.tracker, self.predictor = tracker, predictor
-        self.region, self.water_z = target_region, water_z
+        self.estimator = TargetEstimator(cfg)
+        self.observers: list[Observer] = []
+        self.tracks = 0
+        self.region, self.surface_z = target_region, surface_z
         self.base_T_ready, self.base_T_drop = base_T_ready, base_T_drop
         self.on_event = on_event or (lambda e: None)
         self.configure(cfg)
@@ -133,6 +103,8 @@ class DynamicGraspController:
         """Lines 1-2: empty buffer, no previous grasp."""
         self.tracker.reset()
         self.predictor.reset()
+        self.estimator.reset()
+        self.tracks += 1
         self.target: np.ndarray | None = None     # last selected grasp, base frame
         self.target_depth = 0.02
         self.prediction: Prediction | None = None
@@ -143,8 +115,6 @@ class DynamicGraspController:
         self._grasp_offset = np.zeros(3)   # tracked grasp minus its object's measured centre
         self._updates = 0                  # measurements of this track
         self._innovations: deque[float] = deque(maxlen=3)   # their horizontal prediction errors
-        self._lengths: deque[float] = deque(maxlen=5)       # its object's length, uncut views
-        self._segment: tuple[float, np.ndarray] | None = None   # (stamp, row) it was last measured on
         self._last_check_s = -np.inf
         self.base_T_tcp_pred: np.ndarray | None = None   # where line 18 last aimed
 
@@ -176,8 +146,9 @@ class DynamicGraspController:
     def configure(self, cfg: ControllerConfig) -> None:
         """Swap in validated parameters (the tracker and predictor keep theirs)."""
         self.cfg = cfg
-        self.horizon_s = (self.gripper_cfg.closing_time_s + cfg.descend_time_s if cfg.lead_s is None
-                          else cfg.lead_s)
+        self.estimator.cfg = cfg
+        # Line 18 looks where the fish will be when the fingers have closed.
+        self.horizon_s = self.gripper_cfg.closing_time_s + cfg.descend_time_s
 
     # --- perception (lines 6-25) ------------------------------------------------------------
 
@@ -225,9 +196,7 @@ class DynamicGraspController:
             expected = self.predictor.predict(stamp_s)
             idx = self._associate(grasps, features, expected)  # line 14
             if idx is None:                              # lines 7-9, after a grace period
-                coast_s = self.cfg.lost_after_s if self.tracker.coast_s is None \
-                    else max(self.cfg.lost_after_s, self.tracker.coast_s)
-                if stamp_s - self.last_seen_s > coast_s:
+                if stamp_s - self.last_seen_s > self.cfg.lost_after_s:
                     self._go_ready(now_s, "no grasps" if len(grasps) == 0 else "association lost")
                 else:
                     self._coast(now_s)
@@ -288,7 +257,13 @@ class DynamicGraspController:
         grasp's place on it): after a gap the last sighting is stale."""
         base_T_expected = self.target.copy()
         base_T_expected[:3, 3] = expected.position + self._grasp_offset
-        return self.tracker.select(grasps, features, base_T_expected)
+        idx = self.tracker.select(grasps, features, base_T_expected)
+        self._observe("associated", grasps=grasps, features=features, expected=base_T_expected, picked=idx)
+        return idx
+
+    def _observe(self, kind: str, **data) -> None:
+        for observer in self.observers:
+            observer(kind, data)
 
     def _add(self, grasps, idx: int, stamp_s: float, objects: np.ndarray | None,
              expected: Prediction | None) -> None:
@@ -305,70 +280,16 @@ class DynamicGraspController:
             yaw = unwrap_half_turn(yaw, self._yaw_ref)
         position, speed = self.target[:3, 3], None
         if self.cfg.object_centre:   # the target stays the grasp picked; its object is measured
-            position, axis, segment = self._object_of(grasps, idx, objects)
+            m = self.estimator.measure(grasps, idx, objects, stamp_s)
+            position, speed = m.centre, m.speed
             self._grasp_offset = self.target[:3, 3] - position   # the grasp rides on its object
-            yaw = unwrap_half_turn(axis, yaw)
-            speed = self._segment_speed(stamp_s, segment)
+            yaw = unwrap_half_turn(m.yaw, yaw)
         if expected is not None:
             self._innovations.append(float(np.hypot(*(expected.position[:2] - position[:2]))))
         self._updates += 1
+        self._observe("measured", stamp_s=stamp_s, position=position, yaw=yaw, speed=speed,
+                      track=self.tracks)
         self.predictor.update(stamp_s, position, yaw, speed)
-
-    def _segment_speed(self, stamp_s: float, segment: np.ndarray | None):
-        """The object's speed along its axis from this segment and the last one it was measured
-        on, when the frames are close enough in time to be the same object's (else None)."""
-        last, self._segment = self._segment, None if segment is None else (stamp_s, segment)
-        if segment is None or last is None or stamp_s - last[0] > self.cfg.speed_max_gap_s:
-            return None
-        return seen_end_speed(last[1], segment, stamp_s - last[0])
-
-    def _object_of(self, grasps, idx: int, objects: np.ndarray | None
-                   ) -> tuple[np.ndarray, float, np.ndarray | None]:
-        """(centre, long-axis yaw, the elongated segment row that measured them or None) of
-        grasp idx's object, base frame: its cloud segment's (at the grasp's height: the segment
-        is the object's visible top), else the grasps connected to it. A segment centre farther
-        than object_radius_m from the grasp is of objects touching each other (two fish side by
-        side): the grasps measure it then."""
-        g = grasps.translations[idx]
-        segment = None
-        if self.cfg.object_source == "cloud" and objects is not None \
-                and np.isfinite(objects[idx, :3]).all() \
-                and np.hypot(*(objects[idx, :2] - g[:2])) <= self.cfg.object_radius_m:
-            segment = objects[idx]
-            if lies_along(segment):
-                axis = segment[AXIS]
-                centre = self._seen_centre(segment)
-                return np.array([*centre[:2], g[2]]), float(np.arctan2(axis[1], axis[0])), segment
-        own = object_grasps(grasps.translations, idx, self.cfg.object_link_m,
-                            self.cfg.object_radius_m)
-        if segment is not None:   # a round segment: its centre, the grasps' yaw
-            return np.array([*segment[:2], g[2]]), self._grasps_yaw(grasps, own), None
-        axis = long_axis_yaw(grasps.translations[own])
-        return grasps.translations[own].mean(axis=0), \
-            self._grasps_yaw(grasps, own) if axis is None else axis, None
-
-    def _seen_centre(self, segment: np.ndarray) -> np.ndarray:
-        """An elongated segment's centre (base frame): its centroid, or, with one end cut by the
-        edge of view, half the object's length (median of this track's uncut views, which this
-        records) back from the end that is seen."""
-        centre = segment[:3]
-        if not self.cfg.object_seen_end or len(segment) < OBJECT_DIM:
-            return centre
-        (lo, hi), (cut_lo, cut_hi) = segment[EXTENT], segment[CUT] > 0.5
-        if not cut_lo and not cut_hi:
-            self._lengths.append(float(hi - lo))
-            return centre
-        if cut_lo == cut_hi or not self._lengths:
-            return centre
-        half = 0.5 * float(np.median(self._lengths))
-        along = min(hi - half, 0.0) if cut_lo else max(lo + half, 0.0)
-        return centre + along * segment[AXIS]
-
-    @staticmethod
-    def _grasps_yaw(grasps, own: np.ndarray) -> float:
-        """The grasps' mean tool yaw modulo a half turn (TCP x is minus the grasp's height axis)."""
-        R = grasps.rotation_matrices[own]
-        return mean_yaw(np.arctan2(-R[:, 1, 2], -R[:, 0, 2]), grasps.scores[own])
 
     def _predicted_tcp(self, at_s: float) -> np.ndarray:
         self.prediction = pred = self.predictor.predict(at_s)
@@ -388,21 +309,18 @@ class DynamicGraspController:
         return np.array([*p.velocity, 0.0, 0.0, p.yaw_rate])
 
     def _set_grasp_goal(self, now_s: float) -> None:
-        if self.cfg.lead_s is None:   # where the fingers will have closed
-            remaining = max(self.gripper_cfg.closing_time_s - (now_s - self._state_since), 0.0)
-            lead = remaining + 0.5 * self.cfg.descend_time_s
-        else:
-            lead = self.cfg.lead_s
+        # Where the fingers will have closed.
+        remaining = max(self.gripper_cfg.closing_time_s - (now_s - self._state_since), 0.0)
+        lead = remaining + 0.5 * self.cfg.descend_time_s
         self._last_check_s = now_s
         tcp = self._predicted_tcp(now_s + lead)
-        if self.cfg.perception != "oracle":
-            tcp[:3, 3] += self.cfg.grasp_extra_depth_m * tcp[:3, 2]   # TCP z is the approach
+        tcp[:3, 3] += self.cfg.grasp_extra_depth_m * tcp[:3, 2]   # TCP z is the approach
         self.goal = MotionGoal(tcp, self._prediction_twist())
 
     # --- servo-rate step ---------------------------------------------------------------------
 
-    def step(self, now_s: float, base_T_tcp_now: np.ndarray, gripper_width_m: float) -> MotionGoal:
-        """Advance timed transitions; returns the goal the servo follows now."""
+    def step(self, now_s: float, base_T_tcp_now: np.ndarray, gripper_width_m: float) -> ControllerOutput:
+        """Advance timed transitions; returns what the servo and gripper do now."""
         cfg, since = self.cfg, now_s - self._state_since
         self.gripper_action = None
         self._tcp_now = base_T_tcp_now.copy()
@@ -416,11 +334,6 @@ class DynamicGraspController:
             if not self._try_trigger(now_s, base_T_tcp_now):
                 self._set_pregrasp_goal(self.base_T_tcp_pred)
             since = now_s - self._state_since
-        elif self.state is State.GRASPING and due and cfg.lead_s is not None:
-            # Moving with the fish: its pose at now + lead. (The paper's goal, where the fish
-            # will be when the fingers have closed, stays put between frames: re-predicted here,
-            # the oracle pushed 2 fish in 8 attempts, seeds 0-1, against 0 in 6.)
-            self._set_grasp_goal(now_s)
         if self.state is State.GRASPING:
             near = np.linalg.norm(base_T_tcp_now[:3, 3] - self.goal.base_T_tcp[:3, 3]) \
                 < cfg.close_distance_m
@@ -436,7 +349,7 @@ class DynamicGraspController:
                            close_started_s=self._close_started_s)
                 self._enter(State.LIFTING, now_s)
                 lift = base_T_tcp_now.copy()
-                lift[2, 3] = self.water_z + cfg.lift_height_m
+                lift[2, 3] = self.surface_z + cfg.lift_height_m
                 self.goal = MotionGoal(lift, np.zeros(6))
         elif self.state is State.LIFTING:
             if gripper_width_m < cfg.empty_grasp_width_m:
@@ -460,4 +373,7 @@ class DynamicGraspController:
                 self._releasing = False
                 self._emit("released", now_s)
                 self._go_ready(now_s, "released")
-        return self.goal
+        tracking = self.target is not None
+        return ControllerOutput(self.goal, self.gripper_action, self.state,
+                                self.target if tracking else None,
+                                self.prediction if tracking else None)

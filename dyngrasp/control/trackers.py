@@ -17,7 +17,6 @@ from dyngrasp.perception.base import POSE_DIM
 
 class Tracker(Protocol):
     name: str
-    coast_s: float | None   # after select's None: the target is there, unresolved; coast this long
 
     def reset(self) -> None: ...
 
@@ -36,7 +35,6 @@ class NearestTracker:
     among the many grasps around one point (0: position alone)."""
 
     name = "nearest"
-    coast_s = None
 
     def __init__(self, max_jump_m: float = 0.06, rotation_weight_m: float = 0.1):
         self.max_jump_m, self.rotation_weight_m = max_jump_m, rotation_weight_m
@@ -64,16 +62,14 @@ class AssociationTracker:
     """The paper's temporal association: the grasp whose feature vector has the highest cosine
     correspondence with the target's in the last frame (the temporal buffer), which then
     replaces it. With `gate`, only grasps within gate_m of where the target is expected
-    compete; with lookalike_across_m, a grasp above the floor beside the target (another object
-    alongside) makes the frame ambiguous and the track coasts. Features: the association
-    module's unit vectors, then the pose."""
+    compete. Features: the association module's unit vectors, then the pose."""
 
     def __init__(self, cfg: AssociationTrackerConfig = AssociationTrackerConfig()):
         self.cfg = cfg
         self.name = "association+gating" if cfg.gate else "association"
         self.feature: np.ndarray | None = None
         self.last_similarity = float("nan")
-        self.coast_s: float | None = None
+        self.last_correspondence = np.zeros(0)   # every grasp's, on the last select
 
     def reset(self) -> None:
         self.feature = None
@@ -96,20 +92,14 @@ class AssociationTracker:
 
     def select(self, grasps_base: GraspGroup, features: np.ndarray,
                previous_base_T_grasp: np.ndarray) -> int | None:
-        self.coast_s = None
         if len(grasps_base) == 0:
             return None
         unit = self._unit_rows(features)
-        s = score = unit @ self.feature
+        s = score = self.last_correspondence = unit @ self.feature
         if self.cfg.gate:
             d = np.linalg.norm(grasps_base.translations - previous_base_T_grasp[:3, 3], axis=1)
-            score = np.where(d > self.cfg.gate_m, -np.inf,
-                             s - self.cfg.distance_weight * d / self.cfg.gate_m)
+            score = np.where(d > self.cfg.gate_m, -np.inf, s)
         best = int(np.argmax(score))
-        if self.cfg.lookalike_across_m is not None and \
-                self._lookalike_beside(grasps_base, s, score, previous_base_T_grasp):
-            self.last_similarity, self.coast_s = -np.inf, self.cfg.lookalike_coast_s
-            return None
         # The floor on the pick's own similarity: choosing among the grasps above it instead
         # keeps a track alive on a look-alike, and switched more (64 tracking sequences).
         self.last_similarity = float(s[best]) if np.isfinite(score[best]) else -np.inf
@@ -118,14 +108,6 @@ class AssociationTracker:
         self.feature = unit[best]
         return best
 
-    def _lookalike_beside(self, grasps_base: GraspGroup, s: np.ndarray, score: np.ndarray,
-                          previous_base_T_grasp: np.ndarray) -> bool:
-        """Whether a grasp in the gate and above the floor lies lookalike_across_m or more
-        across the target's closing direction (base frame): another object beside it."""
-        ok = np.isfinite(score) & (s >= self.cfg.min_similarity)
-        closing = previous_base_T_grasp[:3, 1]
-        across = np.abs((grasps_base.translations[ok] - previous_base_T_grasp[:3, 3]) @ closing)
-        return bool((across >= self.cfg.lookalike_across_m).any())
 
 
 def _embedding(features: np.ndarray) -> np.ndarray:

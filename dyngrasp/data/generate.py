@@ -33,7 +33,7 @@ from tqdm import tqdm
 from dyngrasp.config import CellConfig, DataConfig, LabelConfig
 from dyngrasp.eval.bin_world import HAND_T_TCP, BinWorld, environment_points
 from dyngrasp.eval.grasps import BinPerception
-from dyngrasp.eval.appearance import Appearance
+from dyngrasp.data.appearance import Appearance
 from dyngrasp.eval.objects import random_urdf_objects, training_objects
 from dyngrasp.geometry import make_T
 from dyngrasp.labels.object_labels import ObjectLabeler, ObjectLabels, cache_dir

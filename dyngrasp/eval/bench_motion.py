@@ -12,7 +12,7 @@ import numpy as np
 from dyngrasp.config import CellConfig
 from dyngrasp.control.ik import DifferentialIK
 from dyngrasp.control.servo import JointCommand, Servo
-from dyngrasp.eval.reporting import progress
+from dyngrasp.output import progress
 from dyngrasp.exceptions import InvalidTargetError
 from dyngrasp.geometry import make_T, top_down_R
 from robots.model import RobotModel

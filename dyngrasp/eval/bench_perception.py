@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from dyngrasp.config import CellConfig
-from dyngrasp.eval.reporting import progress
+from dyngrasp.output import progress
 
 
 class _FrameStats:

@@ -30,8 +30,8 @@ import numpy as np
 import zenoh
 
 from dyngrasp.config import CellConfig
-from dyngrasp.eval.catch import with_overrides
-from dyngrasp.eval.reporting import progress
+from dyngrasp.presets import with_overrides
+from dyngrasp.output import progress
 from dyngrasp.service import messages as msg
 from dyngrasp.service.keys import CellKeys
 from dyngrasp.service.session import open_session, wait_alive

@@ -16,7 +16,7 @@ import trimesh
 from scipy.spatial.transform import Rotation, Slerp
 
 from dyngrasp.config import CellConfig
-from dyngrasp.eval.appearance import Appearance, rgba
+from dyngrasp.data.appearance import Appearance, rgba
 from dyngrasp.eval.objects import EvalObject, collision_parts
 from dyngrasp.geometry import make_T
 from robots import mjcf_path

@@ -12,50 +12,18 @@ import sys
 import time
 from collections import deque
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 from scipy.stats import binomtest
 from tqdm import tqdm
 
-from dyngrasp.config import CellConfig, WorkspaceConfig, parse_config
-from dyngrasp.control.algorithm1 import DynamicGraspController, Event
-from dyngrasp.control.predictors import make_predictor
-from dyngrasp.control.safety import WorkspaceBox
-from dyngrasp.control.servo import Servo
-from dyngrasp.control.trackers import make_tracker
+from dyngrasp.cell import Cell
+from dyngrasp.config import CellConfig, parse_config
+from dyngrasp.control.algorithm1 import Event
 from dyngrasp.eval.referee import FAILURE_CAUSES, EpisodeResult, Referee
-from dyngrasp.eval.reporting import progress
-from dyngrasp.geometry import make_T, top_down_R
+from dyngrasp.output import progress
 from dyngrasp.perception.factory import make_perception
-from robots.model import RobotModel
 from sim_fish.tank import FishTank
-
-
-
-def target_region(cfg: CellConfig) -> WorkspaceBox:
-    """Where grasp targets may lie: the water volume of the tank, shrunk by a margin."""
-    tank, m = cfg.sim.tank, cfg.controller.workspace_margin_m
-    (cx, cy), (sx, sy) = tank.center_xy, tank.size_xy
-    return WorkspaceBox(WorkspaceConfig(min_xyz=(cx - sx / 2 + m, cy - sy / 2 + m, tank.floor_z),
-                                        max_xyz=(cx + sx / 2 - m, cy + sy / 2 - m, tank.water_z + 0.05)))
-
-
-def drop_pose(cfg: CellConfig) -> np.ndarray:
-    tank = cfg.sim.tank
-    return make_T(top_down_R(0.0), [*tank.bin_center_xy, tank.water_z + 0.25])
-
-
-def make_controller(cfg: CellConfig, robot: RobotModel,
-                    on_event: Callable[[Event], None]) -> DynamicGraspController:
-    """Algorithm 1 configured for the cell: tracker, predictor, target region, ready and drop."""
-    c = cfg.controller
-    return DynamicGraspController(
-        c, cfg.robot.gripper,
-        make_tracker(c.tracker, c.nearest_max_jump_m, c.association, c.nearest_rotation_weight_m),
-        make_predictor(c.predictor, c.buffer_size, c.kalman_oracle if c.perception == "oracle" else c.kalman),
-        target_region(cfg),
-        robot.base_T_tcp(robot.q_ready), drop_pose(cfg), cfg.sim.tank.water_z, on_event=on_event)
 
 
 class CatchEpisode:
@@ -66,12 +34,12 @@ class CatchEpisode:
         """video: an mp4 to film into; rerun: an .rrd to record to, or "spawn" for a viewer."""
         self.cfg, self.seed, self.time_limit_s = cfg, seed, time_limit_s
         self.tank = FishTank(cfg, seed=seed)
-        self.robot = RobotModel(cfg.robot)
-        self.servo = Servo(self.robot, cfg.servo, cfg.ik)
-        self.servo.reset(self.tank.arm.q)
         self.perception = make_perception(cfg, self.tank.truth, seed=seed)
         self.events: deque[Event] = deque()
-        self.controller = make_controller(cfg, self.robot, on_event=self.events.append)
+        self.cell = Cell(cfg, on_event=self.events.append)
+        self.cell.reset(self.tank.arm.q)
+        self.robot, self.controller = self.cell.robot, self.cell.controller
+        self.compute_s: list[float] = []   # perception's own time per frame, on this machine
         self.referee = Referee(self.tank, cfg.robot.gripper.closing_time_s,
                                narrate=progress if narrate else None)
         self.video = None
@@ -88,10 +56,10 @@ class CatchEpisode:
             self.live = LiveView(None if rerun == "spawn" else Path(rerun))
 
     def run(self) -> EpisodeResult:
-        tank, ctrl, servo, referee = self.tank, self.controller, self.servo, self.referee
+        tank, cell, referee = self.tank, self.cell, self.referee
         cam_period = 1.0 / self.cfg.robot.camera.rate_hz
         latency = self.cfg.controller.perception_latency_s
-        decimation = max(1, int(round(servo.dt_s / tank.dt_s)))
+        decimation = max(1, int(round(cell.servo.dt_s / tank.dt_s)))
         next_frame, busy_until = 0.0, 0.0
         pending: deque = deque()
         wall = time.perf_counter()
@@ -110,31 +78,30 @@ class CatchEpisode:
                 if t >= busy_until:  # the perception node takes only the newest frame when free
                     frame = tank.capture()
                     result = self.perception.detect(frame)
+                    self.compute_s.append(result.compute_s)
                     if self.video is not None:
                         self._film(frame, result)
                     if self.live is not None:
                         self.live.frame(t, frame, result.grasps_in_base())
-                    ready = t + max(latency, result.compute_s)
-                    busy_until = ready
-                    pending.append((ready, result))
-            base_T_tcp = self.robot.base_T_tcp(tank.arm.q)
+                    # Simulated latency, not this machine's compute time: a run replays exactly
+                    # from its seed whatever else the machine is doing.
+                    busy_until = t + latency
+                    pending.append((busy_until, result))
+            q = tank.arm.q
             while pending and pending[0][0] <= t:
-                ctrl.on_perception(pending.popleft()[1], t, base_T_tcp)
-            goal = ctrl.step(t, base_T_tcp, tank.gripper.width)
+                cell.perceive(pending.popleft()[1], t, q)
+            cmd = cell.step(t, q, tank.gripper.width)
             if self.live is not None:
-                self._show(t, base_T_tcp, goal)
+                self._show(t, self.robot.base_T_tcp(q), cmd.controller)
             while self.events:
                 e = self.events.popleft()
                 referee.on_event(e.kind, e.time_s, e.data)
-            if ctrl.gripper_action == "close":
+            if cmd.gripper_action == "close":
                 tank.gripper.close()
-            elif ctrl.gripper_action == "open":
+            elif cmd.gripper_action == "open":
                 tank.gripper.open()
-            servo.set_target(goal.base_T_tcp, t, goal.twist)
-            cmd = servo.tick(t)
             tank.arm.command(cmd.q, cmd.qd)
             tank.step(decimation)
-            referee.on_servo_status(cmd.status.name.lower())
             referee.after_step()
         bar.close()
         result = referee.finish(time.perf_counter() - wall)
@@ -145,36 +112,18 @@ class CatchEpisode:
         tank.close()
         return result
 
-    def _show(self, t: float, base_T_tcp: np.ndarray, goal) -> None:
-        ctrl = self.controller
-        tracking = ctrl.target is not None
-        self.live.controller(t, ctrl.state.value, base_T_tcp[:3, 3],
-                             ctrl.target[:3, 3] if tracking else None,
-                             ctrl.prediction.position if tracking and ctrl.prediction is not None else None,
-                             goal.base_T_tcp[:3, 3] if tracking else None)
+    def _show(self, t: float, base_T_tcp: np.ndarray, out) -> None:
+        tracking = out.target is not None
+        self.live.controller(t, out.state.value, base_T_tcp[:3, 3],
+                             out.target[:3, 3] if tracking else None,
+                             out.prediction.position if tracking and out.prediction is not None else None,
+                             out.goal.base_T_tcp[:3, 3] if tracking else None)
 
     def _film(self, frame, result) -> None:
         cam_T_base = np.linalg.inv(frame.base_T_cam)
         target = self.controller.target
         tracked = None if target is None else cam_T_base[:3, :3] @ target[:3, 3] + cam_T_base[:3, 3]
         self.video.add(self.tank.data, frame.rgb, frame.K, result.grasps.translations, tracked)
-
-
-def with_overrides(cfg: CellConfig, **kw) -> CellConfig:
-    """A copy of cfg with the harness flags applied, validated like a file."""
-    d = cfg.model_dump()
-    fish, ctrl = d["sim"]["fish"], d["controller"]
-    for key in ("count", "speed_scale", "friction"):
-        if kw.get(key) is not None:
-            fish[key] = kw[key]
-    if kw.get("perception") is not None and kw.get("tracker") is None:
-        ctrl["tracker"] = None     # that perception's default tracker (ControllerConfig.tracker)
-    for key in ("perception", "tracker", "predictor"):
-        if kw.get(key) is not None:
-            ctrl[key] = kw[key]
-    if kw.get("endpoint") is not None:
-        d["service"]["endpoint"] = kw["endpoint"]
-    return parse_config(d, source="command line")
 
 
 def success_ci95(successes: int, trials: int) -> list[float] | None:
@@ -220,7 +169,7 @@ def run_catch(cfg: CellConfig, episodes: int, seed: int, time_limit_s: float,
     settings = {"seed": seed, "fish": cfg.sim.fish.count, "speed_scale": cfg.sim.fish.speed_scale,
                 "friction": cfg.sim.fish.friction, "perception": c.perception,
                 "tracker": c.tracker, "predictor": c.predictor, "time_limit_s": time_limit_s}
-    results, runs = [], []
+    results, runs, compute_ms = [], [], []
     for k in range(episodes):
         ep_seed = seed + k
         if out_dir is not None:
@@ -231,15 +180,23 @@ def run_catch(cfg: CellConfig, episodes: int, seed: int, time_limit_s: float,
             video if episodes == 1 else video.with_name(f"{video.stem}_{k:03d}{video.suffix}")
         live = None if rerun is None or rerun == "spawn" or episodes == 1 else \
             str(Path(rerun).with_name(f"{Path(rerun).stem}_{k:03d}{Path(rerun).suffix}"))
-        run = CatchEpisode(cfg, ep_seed, time_limit_s, video=film,
-                           rerun=rerun if live is None else live).run()
+        episode = CatchEpisode(cfg, ep_seed, time_limit_s, video=film,
+                               rerun=rerun if live is None else live)
+        run = episode.run()
         runs.append(run)
+        compute_ms += [1e3 * c for c in episode.compute_s]
         ep = run.summary()
         results.append(ep)
         progress(f"episode {k + 1}/{episodes} (seed {ep_seed}): caught {ep['fish_caught']}/{ep['fish']} "
                  f"fish, {ep['catches']}/{ep['attempts']} attempts, {ep['sim_s']:.0f} s simulated "
                  f"in {ep['wall_s']:.0f} s")
     summary = aggregate(results, settings)
+    # The harness waits perception_latency_s per frame; this is what perception took here.
+    summary["perception_compute_ms_median"] = float(np.median(compute_ms)) if compute_ms else None
+    summary["perception_latency_s"] = c.perception_latency_s
+    if compute_ms and np.median(compute_ms) > 1e3 * c.perception_latency_s:
+        progress(f"note: perception took {np.median(compute_ms):.0f} ms a frame (median) on this "
+                 f"machine, more than the {1e3 * c.perception_latency_s:.0f} ms latency simulated")
     if report_dir is not None:
         from dyngrasp.eval.report import write_catch_report
 

@@ -19,7 +19,7 @@ from tqdm import tqdm
 
 from dyngrasp.config import CellConfig
 from dyngrasp.eval.bin_world import BIN_SIZE_XY, HAND_T_TCP, BinWorld, environment_points
-from dyngrasp.eval.appearance import Appearance
+from dyngrasp.data.appearance import Appearance
 from dyngrasp.eval.objects import EvalObject, load_objects, procedural_objects, random_urdf_objects
 from dyngrasp.exceptions import DyngraspError
 from dyngrasp.geometry import make_T

@@ -122,6 +122,9 @@ class Referee:
         return min(fish, key=lambda f: np.linalg.norm(f.world_T_fish[:3, 3] - p)).fish_id
 
     def on_event(self, kind: str, time_s: float, data: dict) -> None:
+        if kind == "servo_limited":   # the arm could not follow during a grasp
+            self.on_servo_status(str(data.get("status", "")))
+            return
         if self.narrate is not None:
             detail = ", ".join(f"{k}={v}" for k, v in data.items()
                                if isinstance(v, (str, int)) or k == "width_m")

@@ -23,7 +23,8 @@ from tqdm import tqdm
 
 from dyngrasp.config import CellConfig
 from dyngrasp.control.algorithm1 import DynamicGraspController, Event, State
-from dyngrasp.eval.catch import make_controller, with_overrides
+from dyngrasp.cell import make_controller
+from dyngrasp.presets import with_overrides
 from dyngrasp.eval.fish_sequences import SequenceSpec, fish_of, fish_sequence, fish_T_points
 from dyngrasp.geometry import inv_T, rotation_angle, rot_x
 from dyngrasp.perception.frame_perception import FramePerception

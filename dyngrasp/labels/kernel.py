@@ -4,7 +4,7 @@ For every (surface point, grasp rotation, depth) it finds the two contacts the c
 make on the object's points, the opening width, the centering shift, the 3-box gripper's
 collision with the object and with obstacle points, and the force-closure friction
 coefficient. Grasp frame: x approach, y closing, z height, origin at the surface point;
-fingers span x in [depth - finger_length, depth] (DESIGN.md section 3).
+fingers span x in [depth - finger_length, depth] (`robots/gripper.py` states the grasp frame).
 
 numba because the loop exits early per point (most points are outside the 2 cm finger
 slab); vectorised numpy or torch spends 10x longer computing masks for them.

@@ -10,19 +10,11 @@ import torch
 from torch import nn
 
 from dyngrasp.exceptions import CheckpointError
+from dyngrasp.paths import resolve
 from dyngrasp.learned.network import GeometryNet, NetworkShape
 
 FORMAT = "dyngrasp-geometry"
 VERSION = 1
-REPO_ROOT = Path(__file__).resolve().parents[2]
-
-
-def resolve(path: str | Path) -> Path:
-    """A relative path from the working folder, else from the repository root."""
-    p = Path(path)
-    if p.is_absolute() or p.exists():
-        return p
-    return REPO_ROOT / p
 
 
 def save_weights(path: Path, net: nn.Module, meta: dict | None = None,

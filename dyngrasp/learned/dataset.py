@@ -17,7 +17,7 @@ from scipy.spatial.transform import Rotation
 
 from dyngrasp.config import GeometryTrainConfig
 from dyngrasp.data.generate import DATA_VERSION
-from dyngrasp.eval.appearance import random_color
+from dyngrasp.data.appearance import random_color
 from dyngrasp.exceptions import DyngraspError
 from dyngrasp.geometry import grasp_rotations
 from dyngrasp.labels.views import fibonacci_views

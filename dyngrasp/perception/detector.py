@@ -62,8 +62,8 @@ class GraspDetector:
         """A shipped preset (PRESETS), found from the package, not the working directory:
         `bin_picking` (learned, the bin-picking weights and checks), `cell` (learned, the
         fish tank's), `analytic`."""
-        from dyngrasp.config import load_config  # noqa: PLC0415 - config loading reads YAML
-        from dyngrasp.learned.checkpoint import REPO_ROOT  # noqa: PLC0415 - torch is heavy
+        from dyngrasp.config import load_config  # noqa: PLC0415
+        from dyngrasp.paths import REPO_ROOT  # noqa: PLC0415
 
         if name not in PRESETS:
             raise PerceptionInputError(f"preset {name!r}: one of {tuple(PRESETS)}")

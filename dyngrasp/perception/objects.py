@@ -4,7 +4,7 @@ long axis of the segment it lies on (camera frame).
 A tracked grasp's object is measured here rather than from the grasps around it: dense grasps
 gather where an object is graspable (a fish's tail fin), and which of them a frame returns
 changes, so their centre slides along the body by centimetres from frame to frame; the points
-of the segment do not (`docs/benchmarks.md`, session 9).
+of the segment do not (`docs/history.md`).
 """
 
 from __future__ import annotations

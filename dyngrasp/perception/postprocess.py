@@ -103,7 +103,7 @@ class PostProcessor:
     def fingers_in_shadow(self, gg: GraspGroup, points: np.ndarray) -> np.ndarray:
         """(G,) True where part of a finger lies behind an observed point (seen along the
         camera's ray) that is not between the pads: inside something whose top alone the camera
-        saw, a neighbour the single view hides (the judge's most common failure, session 14)."""
+        saw, a neighbour the single view hides (the judge's most common failure on piles)."""
         if len(gg) == 0 or len(points) == 0:
             return np.zeros(len(gg), bool)
         points = np.asarray(points, dtype=np.float64)

@@ -16,23 +16,20 @@ from collections import deque
 import numpy as np
 import zenoh
 
+from dyngrasp.cell import Cell
 from dyngrasp.config import CellConfig, ControllerConfig, parse_config
 from dyngrasp.control.algorithm1 import Event, State
-from dyngrasp.control.servo import Servo
-from dyngrasp.eval.catch import make_controller
-from dyngrasp.eval.reporting import progress
-from dyngrasp.exceptions import ConfigError, InvalidTargetError, MessageError
+from dyngrasp.exceptions import ConfigError, MessageError
 from dyngrasp.grasp import GraspGroup
 from dyngrasp.perception.base import PerceptionResult
 from dyngrasp.service import messages as msg
 from dyngrasp.service.keys import COMMANDS, CellKeys
 from dyngrasp.service.session import JSON, Inbox, from_json, to_json
-from robots.model import RobotModel
+from dyngrasp.output import progress
 
 # Changing these needs a restart: they shape the tracker and predictor the daemon built.
 RESTART_ONLY = ("perception", "tracker", "association", "nearest_rotation_weight_m", "predictor",
-                "kalman", "kalman_oracle", "buffer_size")
-LIMITED = ("JOINT_BOUND", "WORKSPACE_CLAMP", "HALT_FOR_SINGULARITY")
+                "kalman", "buffer_size")
 MAX_CATCH_UP = 5
 COUNTED_EVENTS = {"track_started": "tracks", "attempt_started": "attempts", "gripper_closed": "closed",
                   "missed": "missed", "released": "delivered", "lost": "lost", "aborted": "aborted"}
@@ -45,16 +42,14 @@ class ControlNode:
         self.cfg, self.session = cfg, session
         self.keys = k = CellKeys(cfg.name, cfg.service.camera)
         self.stop_event = threading.Event()
-        self.robot = RobotModel(cfg.robot)
-        self.servo = Servo(self.robot, cfg.servo, cfg.ik)
         self._events: deque[Event] = deque()
-        self.ctrl = make_controller(cfg, self.robot, on_event=self._events.append)
+        self.cell = Cell(cfg, on_event=self._events.append)
+        self.robot, self.servo, self.ctrl = self.cell.robot, self.cell.servo, self.cell.controller
         self.states = Inbox(msg.decoder(msg.RobotState),
                             precheck=lambda data: msg.check_header(data, msg.RobotState))
         self.grasps = Inbox(msg.decoder(msg.Grasps))
         self._lock = threading.Lock()     # queryables change what the loop reads
         self.active, self.stopped = True, False
-        self.gripper_width = cfg.robot.gripper.max_width_m
         self.counters = {"tracks": 0, "attempts": 0, "closed": 0, "missed": 0, "delivered": 0,
                          "lost": 0, "aborted": 0}
         self.servo_stats = {"ticks": 0, "deadline_misses": 0, "states_skipped": 0,
@@ -63,7 +58,6 @@ class ControlNode:
         self._robot_ok, self._last_seq, self._last_t = False, None, -np.inf
         self._last_state_wall = self._last_perception_wall = 0.0
         self._last_q = np.array(cfg.robot.q_ready)
-        self._limited_reported = False
         self._servo_status = "NO_TARGET"
         self._tick_us: deque[float] = deque(maxlen=1000)
         s = session
@@ -167,9 +161,8 @@ class ControlNode:
             # First contact, a robot restart (its clock went back) or a gap: start from measurement.
             if self._robot_ok:
                 self.ctrl.abort(t, "robot restarted")
-            self.servo.reset(state.q, state.qd)
+            self.cell.reset(state.q, state.qd, float(state.gripper[0]))
             self.servo_stats["restarts"] += 1
-            self.gripper_width = float(state.gripper[0])
             self._robot_ok, self._last_seq = True, None
             self._last_perception_wall = time.monotonic()
         elif self._last_seq is not None and header.seq > self._last_seq + 1:
@@ -179,45 +172,26 @@ class ControlNode:
         periods = 1 if self._last_seq is None else \
             min(max(round((t - self._last_t) / self.servo.dt_s), 1), MAX_CATCH_UP)
         self._last_seq, self._last_t, self._last_q = header.seq, t, state.q
-        base_T_tcp = self.robot.base_T_tcp(state.q)
-        ctrl = self.ctrl
         g = self.grasps.take()
         if g is not None:
             self._last_perception_wall = time.monotonic()
             gh, body = g
             if self.active:
-                ctrl.on_perception(PerceptionResult(GraspGroup(body.grasps), body.features, gh.stamp_ns,
+                self.cell.perceive(PerceptionResult(GraspGroup(body.grasps), body.features, gh.stamp_ns,
                                                     body.base_T_cam, float(body.timing[0]) * 1e-3,
                                                     body.objects_or_none),
-                                   t, base_T_tcp)
-        if ctrl.state is State.TRACKING and \
+                                   t, state.q)
+        if self.ctrl.state is State.TRACKING and \
                 time.monotonic() - self._last_perception_wall > self.cfg.service.perception_stale_s:
-            ctrl.abort(t, "perception stale")
-        goal = ctrl.step(t, base_T_tcp, float(state.gripper[0]))
-        if ctrl.gripper_action == "close":
-            self.gripper_width = 0.0
-        elif ctrl.gripper_action == "open":
-            self.gripper_width = self.cfg.robot.gripper.max_width_m
-        if self.stopped:
-            self.servo.hold()
-        else:
-            try:
-                self.servo.set_target(goal.base_T_tcp, t, goal.twist)
-            except InvalidTargetError:
-                self.servo_stats["refused_targets"] += 1
-        for k in range(periods - 1, -1, -1):
-            cmd = self.servo.tick(t - k * self.servo.dt_s)
-        self._servo_status = cmd.status.name
+            self.ctrl.abort(t, "perception stale")
+        refused = self.cell.refused_targets
+        cmd = self.cell.step(t, state.q, float(state.gripper[0]), periods, hold=self.stopped)
+        self.servo_stats["refused_targets"] += self.cell.refused_targets - refused
+        self._servo_status = cmd.servo_status
         # The attachment is the publish time on this host's monotonic clock: latency probes.
-        self._pub_cmd.put(msg.encode(msg.JointCommand(cmd.q, cmd.qd, cmd.qdd, np.array([self.gripper_width])),
+        self._pub_cmd.put(msg.encode(msg.JointCommand(cmd.q, cmd.qd, cmd.qdd, np.array([cmd.gripper_width_m])),
                                      header.seq, header.stamp_ns, "base"),
                           attachment=struct.pack("<q", time.monotonic_ns()))
-        if ctrl.state is State.GRASPING:
-            if cmd.status.name in LIMITED and not self._limited_reported:
-                self._limited_reported = True
-                self._events.append(Event("servo_limited", t, {"status": cmd.status.name.lower()}))
-        else:
-            self._limited_reported = False
 
     def _publish_events(self) -> None:
         while self._events:
@@ -251,7 +225,7 @@ class ControlNode:
         progress(f"control: {s['ticks']} ticks (p50 {s['tick_us_p50'] or 0:.0f} us, p99 {s['tick_us_p99'] or 0:.0f} us), "
                  f"{s['deadline_misses']} over a period, {s['states_skipped']} states skipped, "
                  f"{robot['overwritten']} overwritten, {robot['malformed']} malformed; {self.counters}")
-        hold = msg.JointCommand(self._last_q, np.zeros(7), np.zeros(7), np.array([self.gripper_width]))
+        hold = msg.JointCommand(self._last_q, np.zeros(7), np.zeros(7), np.array([self.cell.gripper_width_m]))
         stamp = int(self._last_t * 1e9) if np.isfinite(self._last_t) else 0
         for _ in range(3):
             self._pub_cmd.put(msg.encode(hold, (self._last_seq or 0) + 1, stamp, "base"))

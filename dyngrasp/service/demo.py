@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 
 from dyngrasp.config import CellConfig
-from dyngrasp.eval.reporting import progress
+from dyngrasp.output import progress
 from dyngrasp.exceptions import DyngraspError
 from dyngrasp.service.keys import CellKeys
 from dyngrasp.service.session import from_json, open_session

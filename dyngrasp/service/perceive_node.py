@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import threading
 import time
-from collections import OrderedDict, deque
+from collections import deque
 
 import numpy as np
 import zenoh
@@ -22,40 +22,6 @@ from dyngrasp.perception.object_row import OBJECT_DIM
 from dyngrasp.service import messages as msg
 from dyngrasp.service.keys import CellKeys
 from dyngrasp.service.session import JSON, Inbox, from_json, to_json
-from sim_fish.truth import TruthSnapshot
-
-
-class TruthFeed:
-    """The last few `sim/truth` snapshots by stamp; `fish()` reads the one `select`ed."""
-
-    def __init__(self, keep: int = 8):
-        self._by_stamp: OrderedDict[int, list[dict]] = OrderedDict()
-        self._keep, self._lock = keep, threading.Lock()
-        self._current = TruthSnapshot([])
-        self.malformed = 0
-
-    def __call__(self, sample: zenoh.Sample) -> None:
-        try:
-            d = from_json(sample.payload.to_bytes())
-            stamp, fish = int(d["stamp_ns"]), list(d["fish"])
-        except (MessageError, KeyError, TypeError, ValueError):
-            self.malformed += 1
-            return
-        with self._lock:
-            self._by_stamp[stamp] = fish
-            while len(self._by_stamp) > self._keep:
-                self._by_stamp.popitem(last=False)
-
-    def select(self, stamp_ns: int) -> bool:
-        with self._lock:
-            fish = self._by_stamp.get(stamp_ns)
-        if fish is None:
-            return False
-        self._current = TruthSnapshot(fish)
-        return True
-
-    def fish(self):
-        return self._current.fish()
 
 
 class PerceiveNode:
@@ -64,10 +30,15 @@ class PerceiveNode:
         self.keys = k = CellKeys(cfg.name, cfg.service.camera)
         self.stop = threading.Event()
         self.frames = Inbox(msg.decoder(msg.RgbdFrame))
-        self.truth = TruthFeed()
+        self.truth = None
+        if cfg.controller.perception == "oracle":
+            # The baseline reads what only a simulated cell publishes (imported only for it).
+            from sim_fish.truth import TruthFeed  # noqa: PLC0415
+
+            self.truth = TruthFeed()
         self.perception = make_perception(cfg, self.truth)
         self._subs = [session.declare_subscriber(k.rgbd, self.frames)]
-        if self.perception.name == "oracle":
+        if self.truth is not None:
             self._subs.append(session.declare_subscriber(k.truth, self.truth))
         self._pub = session.declare_publisher(k.grasps, encoding=msg.Grasps.encoding(),
                                               congestion_control=zenoh.CongestionControl.DROP)
@@ -81,7 +52,7 @@ class PerceiveNode:
         f = self.frames.health()
         return {"perception": self.perception.name, "frames": f["received"], "dropped": f["overwritten"],
                 "malformed": f["malformed"], "last_error": f["last_error"], "published": self.published,
-                "no_truth": self.no_truth, "truth_malformed": self.truth.malformed,
+                "no_truth": self.no_truth, "truth_malformed": self.truth.malformed if self.truth is not None else 0,
                 "compute_ms_p50": float(np.median(self._compute_ms)) if self._compute_ms else None}
 
     def run(self) -> None:

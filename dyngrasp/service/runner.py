@@ -9,7 +9,7 @@ import threading
 from typing import Callable
 
 from dyngrasp.config import CellConfig
-from dyngrasp.eval.reporting import progress
+from dyngrasp.output import progress
 from dyngrasp.service.session import open_session
 
 

@@ -81,9 +81,9 @@ def open_session(service: ServiceConfig, listen: bool = False, robot: str = "riz
 
 
 def to_json(obj: Any) -> bytes:
-    from dyngrasp.eval.reporting import _jsonable
+    from dyngrasp.output import jsonable
 
-    return json.dumps(obj, default=_jsonable).encode()
+    return json.dumps(obj, default=jsonable).encode()
 
 
 def from_json(payload: bytes) -> Any:

@@ -24,7 +24,7 @@ import zenoh
 from dyngrasp.config import CellConfig
 from dyngrasp.eval.catch import aggregate
 from dyngrasp.eval.referee import Referee
-from dyngrasp.eval.reporting import progress
+from dyngrasp.output import progress
 from dyngrasp.exceptions import DyngraspError, MessageError
 from dyngrasp.service import messages as msg
 from dyngrasp.service.keys import CellKeys
@@ -179,11 +179,7 @@ class SimNode:
                                                seq, stamp_ns, "base"))
                 seq += 1
                 while self._events:
-                    kind, t, data = self._events.popleft()
-                    if kind == "servo_limited":
-                        referee.on_servo_status(str(data.get("status", "")))
-                    else:
-                        referee.on_event(kind, t, data)
+                    referee.on_event(*self._events.popleft())
                 caught_before = len(tank.caught_log)
                 tank.step(steps)
                 referee.after_step()

@@ -1,6 +1,6 @@
 <!--
   Flexiv Rizon 4-like 7-DoF arm with a Robotiq 2F-85-like parallel gripper and an
-  L515-like wrist camera. Kinematics from the flexiv_description URDF (DESIGN.md).
+  L515-like wrist camera. Kinematics after Flexiv's published Rizon 4 description (flexiv_description).
 
   One source for both simulators: MuJoCo includes this file into the fish-tank scene,
   Pinocchio loads it with buildModelFromMJCF. The arm base stays at the origin here
@@ -30,7 +30,7 @@
             rgba="0.85 0.86 0.88 1" group="1"/>
       <joint armature="0.1" damping="0.5" actuatorgravcomp="true"/>
       <default class="pad">
-        <!-- condim 4 (torsional friction) and mu 0.2 hold a wet fish; see DESIGN.md. -->
+        <!-- condim 4 (torsional friction) and mu 0.2 hold a wet fish (tested in tests/sim_fish). -->
         <geom type="box" condim="4" friction="0.2 0.02 0.001" solref="0.004 1"
               solimp="0.95 0.99 0.001" rgba="0.15 0.15 0.15 1"/>
       </default>

@@ -152,52 +152,6 @@ def test_tracker_follows_the_feature_not_the_nearest_and_gates_by_position():
         lost.select(g1, np.zeros((2, 12)), prev)
 
 
-def test_the_distance_weight_prefers_the_look_alike_where_the_target_is_expected():
-    e = np.eye(4)
-    g0 = _grasps([[0.4, 0.0, -0.2]])
-    prev = g0.poses()[0]
-    # Two look-alikes in the gate: the farther one (4 cm) a little more similar (0.99 vs 0.95).
-    g1 = _grasps([[0.44, 0.0, -0.2], [0.405, 0.0, -0.2]])
-    rows = _rows(np.array([0.99 * e[0] + 0.141 * e[1], 0.95 * e[0] + 0.312 * e[1]]), g1)
-    picks = {}
-    for w in (0.0, 1.0):
-        t = AssociationTracker(AssociationTrackerConfig(gate=True, gate_m=0.05, distance_weight=w))
-        t.start(_rows(e[:1], g0)[0])
-        picks[w] = t.select(g1, rows, prev)
-    assert picks == {0.0: 0, 1.0: 1}
-    # The floor still applies to the similarity itself, not to the weighted score.
-    t = AssociationTracker(AssociationTrackerConfig(gate=True, gate_m=0.05, distance_weight=1.0,
-                                                    min_similarity=0.97))
-    t.start(_rows(e[:1], g0)[0])
-    assert t.select(g1, rows, prev) is None and t.last_similarity == pytest.approx(0.95, abs=1e-3)
-
-
-def test_a_look_alike_alongside_makes_the_frame_ambiguous():
-    e = np.eye(4)
-    g0 = _grasps([[0.4, 0.0, -0.2]])
-    prev = g0.poses()[0]   # closing along base y: "across" is y
-    cfg = AssociationTrackerConfig(gate=True, gate_m=0.05, lookalike_across_m=0.02)
-    # The target's grasp 1 cm ahead along the body, a look-alike 3 cm across: no pick.
-    g1 = _grasps([[0.41, 0.0, -0.2], [0.4, 0.03, -0.2]])
-    rows = _rows(np.array([e[0], 0.9 * e[0] + 0.436 * e[1]]), g1)
-    t = AssociationTracker(cfg)
-    t.start(_rows(e[:1], g0)[0])
-    assert t.select(g1, rows, prev) is None
-    # Off, the same frame gives the most similar; a grasp 4 cm along the body is no look-alike.
-    off = AssociationTracker(cfg.model_copy(update={"lookalike_across_m": None}))
-    off.start(_rows(e[:1], g0)[0])
-    assert off.select(g1, rows, prev) == 0
-    g2 = _grasps([[0.41, 0.0, -0.2], [0.44, 0.005, -0.2]])
-    assert t.select(g2, rows, prev) == 0
-    # Below the floor the grasp alongside is not a look-alike.
-    t.start(_rows(e[:1], g0)[0])
-    assert t.select(g1, _rows(np.array([e[0], e[2]]), g1), prev) == 0
-    with pytest.raises(ValueError, match="lookalike_across_m needs gate"):
-        AssociationTrackerConfig(gate=False, lookalike_across_m=0.02)
-    with pytest.raises(ValueError, match="lookalike_coast_s needs lookalike_across_m"):
-        AssociationTrackerConfig(lookalike_coast_s=1.0)
-
-
 def test_tracker_state_across_frames_lost_target_and_reinitialisation():
     events = []
     region = WorkspaceBox(WorkspaceConfig(min_xyz=(0.2, -0.3, -0.4), max_xyz=(0.7, 0.3, -0.1)))
@@ -228,33 +182,6 @@ def test_tracker_state_across_frames_lost_target_and_reinitialisation():
     # Re-initialised on the next frame's best grasp, with its feature.
     c.on_perception(frame([[0.3, 0.1, -0.2]], e[[3]], 0.8), 0.9, far)
     assert c.state is State.TRACKING and np.allclose(tracker.feature, e[3])
-
-
-def test_an_ambiguous_frame_keeps_the_track_for_lookalike_coast_s():
-    region = WorkspaceBox(WorkspaceConfig(min_xyz=(0.2, -0.3, -0.4), max_xyz=(0.7, 0.3, -0.1)))
-    e = np.eye(4)
-    far = make_T(top_down_R(0.0), [0.4, 0.3, 0.2])
-
-    def run(coast_s):
-        events = []
-        assoc = AssociationTrackerConfig(gate=True, gate_m=0.05, lookalike_across_m=0.015,
-                                         lookalike_coast_s=coast_s)
-        c = DynamicGraspController(ControllerConfig(perception="learned", tracker="association",
-                                                    lost_after_s=0.3),
-                                   GripperConfig(), AssociationTracker(assoc), MomentumPredictor(10),
-                                   region, make_T(top_down_R(0.0), [0.4, 0.0, 0.2]),
-                                   make_T(top_down_R(0.0), [0.0, -0.5, 0.1]), -0.15,
-                                   on_event=events.append)
-        g = _grasps([[0.40, 0.0, -0.2]])
-        c.on_perception(PerceptionResult(g, _rows(e[[1]], g), 0, np.eye(4)), 0.0, far)
-        # The target and a look-alike 3 cm beside it, for 0.5 s: every frame ambiguous.
-        for t in (0.1, 0.2, 0.3, 0.4, 0.5):
-            g = _grasps([[0.40, 0.0, -0.2], [0.40, 0.03, -0.2]])
-            c.on_perception(PerceptionResult(g, _rows(e[[1, 1]], g), int(t * 1e9), np.eye(4)), t, far)
-        return [ev.data.get("reason") for ev in events if ev.kind == "lost"], c.state
-
-    assert run(None)[0] == ["association lost"]          # dropped after lost_after_s
-    assert run(1.0) == ([], State.TRACKING)              # coasting: the target is there, unresolved
 
 
 def test_association_needs_learned_perception_and_its_weights():

@@ -39,7 +39,7 @@ def empty(stamp_s: float) -> PerceptionResult:
 
 PAPER = ControllerConfig(perception="oracle", approach_cone=0.0, object_centre=False, trigger_min_updates=0,
                          trigger_max_innovation_m=None, track_from_ready_m=None,
-                         refine_while_grasping=True, grasp_top_down=False)
+                         refine_while_grasping=True, grasp_top_down=False, grasp_extra_depth_m=0.0)
 # The test grasps (yaw 0) put the TCP at tool yaw pi: the ready pose faces the same way.
 READY_TCP = make_T(top_down_R(np.pi), [0.4, 0.0, 0.2])
 FAR_TCP = make_T(top_down_R(np.pi), [0.4, 0.3, 0.2])
@@ -328,23 +328,18 @@ def test_the_goal_follows_the_prediction_between_frames():
     assert c.goal.base_T_tcp[:3, 3] - before == pytest.approx(v * 0.02, abs=1e-9)
 
 
-@pytest.mark.parametrize("lead_s", [None, 0.05])
-def test_the_grasp_goal_moves_with_the_fish_at_the_lead(lead_s):
-    cfg = PAPER.model_copy(update={"lead_s": lead_s})
-    c = make_ctrl(cfg)
+def test_the_grasp_goal_is_where_the_fish_will_be_when_the_fingers_have_closed():
+    c = make_ctrl(PAPER)
     v = np.array([0.1, 0.0, 0.0])
     t = track_moving(c, v, frames=4)
-    assert c.horizon_s == pytest.approx(0.4 if lead_s is None else lead_s)
+    assert c.horizon_s == pytest.approx(0.4)
     c.step(t + 0.02, c.base_T_tcp_pred, 0.085)                    # the TCP is there: line 18
     assert c.state is State.GRASPING
     entry = c._state_since
     for dt in (0.05, 0.2):                                         # no frames meanwhile
         now = t + 0.02 + dt
         c.step(now, c.goal.base_T_tcp, 0.085)
-        if lead_s is None:   # the paper's: where the fingers will have closed, from the entry
-            at = entry + 0.3 + 0.05
-        else:                # moving with the fish
-            at = now + lead_s
+        at = entry + 0.3 + 0.05   # the paper's: where the fingers will have closed, from the entry
         expect = np.array([0.4, 0.0, -0.2]) + v * at
         tcp = c.goal.base_T_tcp[:3, 3]
         assert tcp[:2] == pytest.approx(expect[:2], abs=1e-9)
@@ -352,8 +347,12 @@ def test_the_grasp_goal_moves_with_the_fish_at_the_lead(lead_s):
 
 
 def test_camera_grasp_goals_go_deeper_than_the_detected_depth_and_the_oracles_do_not():
+    from dyngrasp.config import CellConfig
+    from dyngrasp.presets import with_overrides
+
+    oracle_extra = with_overrides(CellConfig(), perception="oracle").controller.grasp_extra_depth_m
     z = {}
-    for perception, extra in (("analytic", 0.0), ("analytic", 0.015), ("oracle", 0.015)):
+    for perception, extra in (("analytic", 0.0), ("analytic", 0.015), ("oracle", oracle_extra)):
         cfg = PAPER.model_copy(update={"perception": perception, "grasp_extra_depth_m": extra})
         c = make_ctrl(cfg)
         t = track_moving(c, np.zeros(3), frames=4)
@@ -363,7 +362,7 @@ def test_camera_grasp_goals_go_deeper_than_the_detected_depth_and_the_oracles_do
         z[perception, extra] = pregrasp_z, c.goal.base_T_tcp[2, 3]
     assert z["analytic", 0.015][1] == pytest.approx(z["analytic", 0.0][1] - 0.015, abs=1e-9)
     assert z["analytic", 0.015][0] == pytest.approx(z["analytic", 0.0][0], abs=1e-9)  # pre-grasp
-    assert z["oracle", 0.015] == pytest.approx(z["analytic", 0.0], abs=1e-9)
+    assert z["oracle", oracle_extra] == pytest.approx(z["analytic", 0.0], abs=1e-9)
 
 
 def test_line_18_waits_for_a_settled_track():

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from dyngrasp.config import CellConfig, parse_config
-from dyngrasp.eval.appearance import PALETTE, Appearance
+from dyngrasp.data.appearance import PALETTE, Appearance
 from dyngrasp.eval.bin_world import build_bin_xml
 from dyngrasp.eval.objects import (MAX_SIZE_M, MIN_SIZE_M, RANDOM_URDF_SPLITS, procedural_objects,
                                    random_urdf_objects)

@@ -7,7 +7,8 @@ from pathlib import Path
 import pytest
 
 from dyngrasp.config import CellConfig
-from dyngrasp.eval.catch import run_catch, with_overrides
+from dyngrasp.eval.catch import run_catch
+from dyngrasp.presets import with_overrides
 
 pytest.importorskip("rerun")
 

@@ -5,7 +5,8 @@ from html.parser import HTMLParser
 import matplotlib.pyplot as plt
 
 from dyngrasp.config import CellConfig
-from dyngrasp.eval.catch import run_catch, with_overrides
+from dyngrasp.eval.catch import run_catch
+from dyngrasp.presets import with_overrides
 
 
 class _Images(HTMLParser):

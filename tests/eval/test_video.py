@@ -3,7 +3,8 @@
 import imageio.v2 as imageio
 
 from dyngrasp.config import CellConfig
-from dyngrasp.eval.catch import run_catch, with_overrides
+from dyngrasp.eval.catch import run_catch
+from dyngrasp.presets import with_overrides
 
 
 def test_video_has_frames_and_does_not_change_the_run(tmp_path):

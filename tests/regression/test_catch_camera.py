@@ -1,20 +1,21 @@
 """Regression: fish caught from the wrist camera alone (analytic detector, `nearest`), on
 fixed seeds. Perception's own time sets its latency, so runs differ a little: the floor is
-low, a drop below it means catching from RGB-D broke (before session 7: no attempt at all)."""
+low, a drop below it means catching from RGB-D broke (early on: no attempt at all)."""
 
 import json
 
 import pytest
 
 from dyngrasp.config import CellConfig
-from dyngrasp.eval.catch import run_catch, with_overrides
+from dyngrasp.eval.catch import run_catch
+from dyngrasp.presets import with_overrides
 
 pytestmark = pytest.mark.regression
 
 SEEDS = (0, 1, 2)
 FISH = 3
 TIME_LIMIT_S = 60.0
-# Measured on seeds 0-1 (session 7): 30 attempts, 3 catches. Three seeds so that a run without
+# Measured on seeds 0-1 (2026-12-13): 30 attempts, 3 catches. Three seeds so that a run without
 # a catch is a regression, not bad luck (at 10% a catch, 45 attempts all fail 1 time in 100).
 MIN_ATTEMPTS = 6
 MIN_CATCHES = 1

@@ -9,7 +9,8 @@ import json
 import pytest
 
 from dyngrasp.config import CellConfig
-from dyngrasp.eval.catch import CatchEpisode, replay, run_catch, with_overrides
+from dyngrasp.eval.catch import CatchEpisode, replay, run_catch
+from dyngrasp.presets import with_overrides
 
 pytestmark = pytest.mark.regression
 

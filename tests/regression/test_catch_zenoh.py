@@ -2,7 +2,7 @@
 
 With `--perception oracle` (the demo's default is learned): the processes, the wire and the
 servo are what this checks, and the oracle's catch rate keeps the floor meaningful on a starved
-machine (the learned default caught 2/3 fish, 2/6 attempts in 60 s here, session 17; the
+machine (the learned default caught 2/3 fish, 2/6 attempts in 60 s here, 2026-12-15; the
 learned path's own regressions are in-process, `test_tracking_learned.py`).
 The same tank as the in-process oracle episodes; the processes run in real time and
 asynchronously, so the figures vary from run to run. Measured on seed 1 (three runs on the
@@ -11,7 +11,7 @@ attempts each time; seeds 0-1 since: 6/6 fish and 6/7 attempts in each of two ru
 there (tick p50 ~0.9 ms in the cell against ~0.37 ms alone), which costs attempts, so the floor
 on attempt success is set low; catching at least 2 of the 3 fish is the check. The episode
 may run 90 s: it ends when the last fish is caught (~40 s on a quiet machine), and on a starved
-one (session 4, a fresh-clone run: controller tick p99 21 ms, half the robot states skipped)
+one (2026-12-13, a fresh-clone run: controller tick p99 21 ms, half the robot states skipped)
 one fish in 60 s was seen.
 """
 

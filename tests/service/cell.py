@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from dyngrasp.config import CellConfig
-from dyngrasp.eval.catch import with_overrides
+from dyngrasp.presets import with_overrides
 
 
 def free_endpoint() -> str:

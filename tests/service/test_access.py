@@ -10,7 +10,7 @@ import time
 import numpy as np
 import pytest
 
-from dyngrasp.eval.catch import with_overrides
+from dyngrasp.presets import with_overrides
 from dyngrasp.exceptions import DyngraspError
 from dyngrasp.service import messages as msg
 from dyngrasp.service.client import CellClient

@@ -10,7 +10,7 @@ from typing import Any
 def emit(result: dict[str, Any], as_json: bool, title: str) -> None:
     """Print result; with as_json the last stdout line is one JSON object."""
     if as_json:
-        sys.stdout.write(json.dumps(result, default=_jsonable) + "\n")
+        sys.stdout.write(json.dumps(result, default=jsonable) + "\n")
         return
     print(title)
     width = max(len(k) for k in result) if result else 0
@@ -18,7 +18,7 @@ def emit(result: dict[str, Any], as_json: bool, title: str) -> None:
         if isinstance(value, float):
             value = f"{value:.4g}"
         elif isinstance(value, (dict, list)):
-            value = json.dumps(value, default=_jsonable)
+            value = json.dumps(value, default=jsonable)
         print(f"  {key:<{width}}  {value}")
 
 
@@ -27,7 +27,7 @@ def progress(msg: str) -> None:
     print(msg, file=sys.stderr, flush=True)
 
 
-def _jsonable(obj: Any) -> Any:
+def jsonable(obj: Any) -> Any:
     try:
         import numpy as np
 

@@ -16,12 +16,14 @@ from tqdm import tqdm
 
 from dyngrasp.association.inputs import AssociationInputs
 from dyngrasp.config import AssociationTrainConfig, CellConfig
+from dyngrasp.data.appearance import Appearance
 from dyngrasp.eval.fish_sequences import SequenceSpec, fish_of, fish_sequence, fish_T_points
 from dyngrasp.geometry import in_own_frames, inv_T
 from dyngrasp.learned.dataset import GeometryDataset
 from dyngrasp.learned.detector import LearnedDetector
 from dyngrasp.perception.frame_perception import FramePerception
 from robots.model import RobotModel
+from sim_fish.scene import FISH_SHAPES
 
 FISH_SEED_BASE = 1_000_000   # training sequences' seeds: never those `eval tracking` uses
 
@@ -62,9 +64,10 @@ def static_sets(data: GeometryDataset, detector: LearnedDetector, progress: bool
 
 
 def fish_sets(cfg: CellConfig, count: int, duration_s: float, detector: LearnedDetector,
-              progress: bool, offset: int):
+              progress: bool, offset: int, colors: str = "own"):
     """Grasp sets of `count` training sequences; pairs of consecutive frames and of frames two
-    apart (faster relative motion)."""
+    apart (faster relative motion). colors "random": each sequence paints each fish kind its
+    own random colour."""
     perception = FramePerception(cfg.perception, cfg.robot.camera, RobotModel(cfg.robot).tcp_T_cam)
     sets, pairs = [], []
     bar = tqdm(total=count, desc="fish sequences", disable=not progress, unit="seq")
@@ -75,7 +78,12 @@ def fish_sets(cfg: CellConfig, count: int, duration_s: float, detector: LearnedD
         spec = SequenceSpec(FISH_SEED_BASE + k, crossing=bool(k % 2), duration_s=duration_s,
                             tcp_height_m=start, end_height_m=end)
         first = offset + len(sets)
-        for sf in fish_sequence(cfg, spec):
+        seq_cfg = cfg
+        if colors == "random":
+            paint = Appearance.make("random", len(FISH_SHAPES), [FISH_SEED_BASE, k]).objects
+            fish = cfg.sim.fish.model_copy(update={"colors": list(paint)})
+            seq_cfg = cfg.model_copy(update={"sim": cfg.sim.model_copy(update={"fish": fish})})
+        for sf in fish_sequence(seq_cfg, spec):
             cloud = perception.cloud(sf.frame)
             if len(cloud) < 16:
                 sets.append(GraspSet(AssociationInputs.empty(), np.zeros(0, np.int64), np.zeros((0, 4, 4))))
@@ -97,7 +105,7 @@ def build_pairs(cfg: AssociationTrainConfig, cell: CellConfig, progress: bool = 
     s_sets, s_pairs = static_sets(GeometryDataset([Path(d).expanduser() for d in cfg.data]), detector, progress) \
         if cfg.data else ([], [])
     f_sets, f_pairs = fish_sets(cell, cfg.fish_sequences, cfg.fish_duration_s, detector, progress,
-                                len(s_sets))
+                                len(s_sets), cfg.fish_colors)
     pairs = np.array(s_pairs + f_pairs, dtype=np.int64).reshape(-1, 2)
     source = np.r_[np.zeros(len(s_pairs), int), np.ones(len(f_pairs), int)]
     return PairSet(s_sets + f_sets, pairs, source)

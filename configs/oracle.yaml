@@ -1,0 +1,20 @@
+# The simulator-truth baseline (`--perception oracle`; an upper bound, never the product): laid
+# over the cell's config whenever that perception is chosen. Truth poses are exact, so the
+# filter trusts them (the camera filter smooths centimetres of jitter), and its grasps sit at
+# the fish's true centre (no extra depth).
+controller:
+  perception: oracle
+  grasp_extra_depth_m: 0.0
+  kalman:
+    model: cv
+    motion: along_axis
+    accel_noise: 1.5
+    z_accel_noise: 0.3
+    yaw_accel_noise: 6.0
+    position_noise_m: 0.004
+    across_noise_m: null
+    yaw_noise_rad: 0.06
+    gate_chi2: 16.3
+    max_gated: 3
+    speed_noise_mps: null
+    speed_gate_chi2: 9.0
