@@ -19,6 +19,12 @@ Vec3 = tuple[float, float, float]
 Joint7 = tuple[float, float, float, float, float, float, float]
 
 
+def default_tracker(perception: str, association_weights: bool = True) -> str:
+    """The tracker a perception gets when none is named: association where the learned module
+    gives feature vectors to compare (with association weights), nearest otherwise."""
+    return "association" if perception == "learned" and association_weights else "nearest"
+
+
 class _Section(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
@@ -348,7 +354,7 @@ class ControllerConfig(_Section):
     def _default_tracker(cls, data: Any) -> Any:
         if isinstance(data, dict) and data.get("tracker") is None:
             perception = data.get("perception", cls.model_fields["perception"].default)
-            data = {**data, "tracker": "association" if perception == "learned" else "nearest"}
+            data = {**data, "tracker": default_tracker(perception)}
         return data
 
     @model_validator(mode="after")
@@ -693,9 +699,8 @@ class CellConfig(_Section):
         learned = _field(_field(data, "perception", {}), "learned", {})
         weights = _field(learned, "association_weights",
                          LearnedDetectorConfig.model_fields["association_weights"].default)
-        if ctrl.get("perception", "learned") == "learned" and weights is None:
-            return {**data, "controller": {**ctrl, "tracker": "nearest"}}
-        return data
+        tracker = default_tracker(ctrl.get("perception", "learned"), weights is not None)
+        return {**data, "controller": {**ctrl, "tracker": tracker}}
 
     @model_validator(mode="after")
     def _association_has_weights(self) -> CellConfig:

@@ -177,9 +177,18 @@ class SceneGenerator:
         return arrays
 
 
+def _resume_key(data: DataConfig) -> dict:
+    # Scene s depends on (seed, s) and the recipe, not on how many scenes are asked for: a
+    # rerun with more (or fewer) scenes keeps those written.
+    return {k: v for k, v in data.model_dump(mode="json").items() if k != "scenes"}
+
+
 def _same_config(out: Path, data: DataConfig) -> bool:
     started = out / "started.json"
-    return started.exists() and json.loads(started.read_text()) == data.model_dump(mode="json")
+    if not started.exists():
+        return False
+    old = json.loads(started.read_text())
+    return {k: v for k, v in old.items() if k != "scenes"} == _resume_key(data)
 
 
 def generate(cfg: CellConfig, data: DataConfig, out: Path, progress: bool = True) -> dict:
@@ -190,7 +199,7 @@ def generate(cfg: CellConfig, data: DataConfig, out: Path, progress: bool = True
     if not _same_config(out, data):
         for old in (out / "scenes").glob("*.npz"):
             old.unlink()
-        (out / "started.json").write_text(json.dumps(data.model_dump(mode="json")))
+        (out / "started.json").write_text(json.dumps(_resume_key(data)))
     t0 = time.perf_counter()
     gen = SceneGenerator(cfg, data, out, progress)
     gen.label_pool()

@@ -169,7 +169,7 @@ def run_catch(cfg: CellConfig, episodes: int, seed: int, time_limit_s: float,
     settings = {"seed": seed, "fish": cfg.sim.fish.count, "speed_scale": cfg.sim.fish.speed_scale,
                 "friction": cfg.sim.fish.friction, "perception": c.perception,
                 "tracker": c.tracker, "predictor": c.predictor, "time_limit_s": time_limit_s}
-    results, runs, compute_ms = [], [], []
+    results, runs, compute_ms, no_grasp = [], [], [], 0
     for k in range(episodes):
         ep_seed = seed + k
         if out_dir is not None:
@@ -185,6 +185,7 @@ def run_catch(cfg: CellConfig, episodes: int, seed: int, time_limit_s: float,
         run = episode.run()
         runs.append(run)
         compute_ms += [1e3 * c for c in episode.compute_s]
+        no_grasp += getattr(episode.perception, "no_grasp_frames", 0)
         ep = run.summary()
         results.append(ep)
         progress(f"episode {k + 1}/{episodes} (seed {ep_seed}): caught {ep['fish_caught']}/{ep['fish']} "
@@ -194,6 +195,7 @@ def run_catch(cfg: CellConfig, episodes: int, seed: int, time_limit_s: float,
     # The harness waits perception_latency_s per frame; this is what perception took here.
     summary["perception_compute_ms_median"] = float(np.median(compute_ms)) if compute_ms else None
     summary["perception_latency_s"] = c.perception_latency_s
+    summary["no_grasp_frames"] = no_grasp   # frames with something in view and no grasp out
     if compute_ms and np.median(compute_ms) > 1e3 * c.perception_latency_s:
         progress(f"note: perception took {np.median(compute_ms):.0f} ms a frame (median) on this "
                  f"machine, more than the {1e3 * c.perception_latency_s:.0f} ms latency simulated")

@@ -19,6 +19,9 @@ from dyngrasp.perception.frame import RGBDFrame
 from dyngrasp.perception.objects import at_edge_of_view, grasp_objects
 
 
+MIN_SEEN_POINTS = 30   # voxels in the crop that make "something is there" (a fish: ~100-400)
+
+
 class FramePerception:
     """Grasps on whatever lies in the workspace, approaching within a cone about straight down.
     Features per grasp: the detector's (analytic: the mean colour near the grasp; learned: the
@@ -34,12 +37,16 @@ class FramePerception:
         self.detector = make_detector(cfg, detector, seed)
         self.last_stats: dict[str, float] = {}
         self.last_cloud = np.zeros((0, 3))   # the voxelised camera-frame cloud of the last frame
+        # Frames with something in the crop (at least MIN_SEEN_POINTS voxels) and no grasp out:
+        # counted, never silent (a detector blind to an object shows here first).
+        self.no_grasp_frames = 0
 
     def detect(self, frame: RGBDFrame) -> PerceptionResult:
         t0 = time.perf_counter()
         cloud, raw_points = self._cloud(frame)
         t1 = time.perf_counter()
         grasps, feats = self.detector.get_grasp(cloud.points, cloud.colors, *self.approach(frame))
+        self.no_grasp_frames += int(len(grasps) == 0 and len(cloud) >= MIN_SEEN_POINTS)
         features = np.column_stack([feats, grasps.pose_params()]) if len(grasps) \
             else np.zeros((0, feats.shape[1] + POSE_DIM))
         t2 = time.perf_counter()

@@ -10,6 +10,9 @@ that file (Zenoh usrpwd) and every node enforces, on what it receives:
 
 from __future__ import annotations
 
+import hashlib
+import os
+import tempfile
 from pathlib import Path
 
 from dyngrasp.config import ServiceConfig
@@ -76,5 +79,21 @@ def auth_settings(service: ServiceConfig, robot: str, user: str | None,
         if user not in users:
             raise ConfigError(f"service.auth.users_file: no user {user!r} in {a.users_file}")
         password = users[user]
-    usrpwd = {"user": user, "password": password, "dictionary_file": str(Path(a.users_file).resolve())}
+    usrpwd = {"user": user, "password": password, "dictionary_file": str(zenoh_dictionary(users))}
     return usrpwd, acl_rules(CellKeys(robot, service.camera), sorted(users), a.operators)
+
+
+def zenoh_dictionary(users: dict[str, str]) -> Path:
+    """The users as Zenoh's own parser reads them (`user:password` lines, nothing else: it
+    refuses comments and blank lines), in a file only this user can read."""
+    text = "".join(f"{u}:{p}\n" for u, p in users.items())
+    folder = Path(tempfile.gettempdir()) / f"dyngrasp-{os.getuid()}"
+    folder.mkdir(mode=0o700, exist_ok=True)
+    path = folder / f"users-{hashlib.sha256(text.encode()).hexdigest()[:16]}.txt"
+    if not path.exists():
+        tmp = folder / f".{path.name}.{os.getpid()}"
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+        tmp.replace(path)   # atomic: nodes starting together never read a half-written file
+    return path

@@ -52,7 +52,7 @@ class PerceiveNode:
         f = self.frames.health()
         return {"perception": self.perception.name, "frames": f["received"], "dropped": f["overwritten"],
                 "malformed": f["malformed"], "last_error": f["last_error"], "published": self.published,
-                "no_truth": self.no_truth, "truth_malformed": self.truth.malformed if self.truth is not None else 0,
+                "no_grasp": getattr(self.perception, "no_grasp_frames", 0), "no_truth": self.no_truth, "truth_malformed": self.truth.malformed if self.truth is not None else 0,
                 "compute_ms_p50": float(np.median(self._compute_ms)) if self._compute_ms else None}
 
     def run(self) -> None:

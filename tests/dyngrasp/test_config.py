@@ -1,6 +1,6 @@
 import pytest
 
-from dyngrasp.config import CellConfig, load_config
+from dyngrasp.config import CellConfig, load_config, parse_config
 from dyngrasp.exceptions import ConfigError
 
 
@@ -53,3 +53,28 @@ def test_cross_field_rules(tmp_path):
     path.write_text("servo:\n  singularity_slowdown_cond: 40\n")
     with pytest.raises(ConfigError, match="singularity_slowdown_cond"):
         load_config(path)
+
+
+def test_the_paper_and_oracle_presets_load_and_say_what_they_change():
+    from dyngrasp.presets import with_overrides
+
+    paper = load_config("configs/paper.yaml")
+    assert paper.controller.predictor == "momentum" and not paper.controller.object_centre
+    oracle = with_overrides(CellConfig(), perception="oracle")
+    assert oracle.controller.perception == "oracle" and oracle.controller.tracker == "nearest"
+    assert oracle.controller.grasp_extra_depth_m == 0.0
+    assert oracle.controller.kalman.position_noise_m < CellConfig().controller.kalman.position_noise_m
+    # Other perceptions bring no preset: the camera filter stays.
+    assert with_overrides(CellConfig(), perception="analytic").controller.kalman == CellConfig().controller.kalman
+
+
+def test_the_task_comes_from_the_tank_unless_given():
+    cfg = CellConfig()
+    tank = cfg.sim.tank
+    assert cfg.task.surface_z == tank.water_z
+    assert cfg.task.target_region.min_xyz[2] == tank.floor_z
+    given = {"min_xyz": (0, 0, 0), "max_xyz": (1, 1, 1)}
+    real = parse_config({"task": {"target_region": given, "drop_xyz": (0.3, 0.5, 0.1), "surface_z": 0.02}})
+    assert real.task.surface_z == 0.02 and real.task.target_region.max_xyz == (1, 1, 1)
+    with pytest.raises(ConfigError, match="task.drop_xyz"):
+        parse_config({"task": {"target_region": given, "surface_z": 0.0}})

@@ -12,20 +12,24 @@ import pytest
 
 from dyngrasp.presets import with_overrides
 from dyngrasp.exceptions import DyngraspError
+from dyngrasp.paths import REPO_ROOT
+from dyngrasp.service.access import read_users
 from dyngrasp.service import messages as msg
 from dyngrasp.service.client import CellClient
 from tests.service.cell import Cell, push_commands, wait_until
 
 pytestmark = pytest.mark.service
 
-USERS = {"robot": "r-pw", "perceive": "p-pw", "control": "c-pw", "operator": "o-pw", "viewer": "v-pw"}
+# The shipped example users file, comments and all, exactly as configs/cell.yaml names it.
+USERS_FILE = REPO_ROOT / "configs" / "users.example.txt"
+USERS = read_users(str(USERS_FILE))
 
 
 @pytest.fixture(scope="module")
 def secured(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("secured")
-    users = tmp / "users.txt"
-    users.write_text("".join(f"{u}:{p}\n" for u, p in USERS.items()))
+    users = USERS_FILE
+    assert "#" in users.read_text()   # Zenoh's own parser refuses these lines: the cell must not
     c = Cell(tmp, fish=1)        # no perception runs: nothing is caught, the episode lasts
     d = c.cfg.model_dump()
     d["service"]["auth"] = {"users_file": str(users), "operators": ["operator"]}
@@ -84,3 +88,31 @@ def test_only_the_controller_moves_the_arm(secured):
     assert np.abs(_q(clients["viewer"]) - q0).max() < 0.01, "a viewer moved the arm"
     push_commands(clients["control"], target)
     assert abs(_q(clients["viewer"])[0] - q0[0]) > 0.05, "the control user could not move the arm"
+
+
+def test_the_shipped_secure_config_opens_sessions_with_its_users_file():
+    """configs/cell.yaml as shipped (authentication on, the commented example users file):
+    a node and a client authenticate, and what the robot user publishes reaches the viewer."""
+    from dyngrasp.config import load_config
+    from dyngrasp.service.session import open_session
+    from tests.service.cell import free_endpoint
+
+    cfg = load_config(REPO_ROOT / "configs" / "cell.yaml")
+    assert cfg.service.auth.users_file is not None
+    service = cfg.service.model_copy(update={"endpoint": free_endpoint(),
+                                             "auth": cfg.service.auth.model_copy(update={
+                                                 "users_file": str(REPO_ROOT / cfg.service.auth.users_file)})})
+    node = open_session(service, listen=True, robot=cfg.name, user="robot", node=True)
+    viewer = open_session(service, robot=cfg.name, user="viewer", password=USERS["viewer"])
+    try:
+        got = []
+        sub = viewer.declare_subscriber(f"dyngrasp/{cfg.name}/probe", lambda s: got.append(s))
+        deadline = time.monotonic() + 10
+        while not got and time.monotonic() < deadline:
+            node.put(f"dyngrasp/{cfg.name}/probe", b"x")
+            time.sleep(0.1)
+        sub.undeclare()
+        assert got, "the viewer heard nothing from the robot user"
+    finally:
+        viewer.close()
+        node.close()

@@ -1,0 +1,33 @@
+"""Regression: the product path as shipped (learned geometry module on the wrist camera, the
+association module keeping the target, Algorithm 1, the servo) on fixed seeds.
+
+The harness simulates perception's latency (it does not wait this machine's compute time), so
+a seed replays the same whatever else the machine is doing; the floors sit well under what these
+seeds gave and a drop below them is a regression, not bad luck."""
+
+import json
+
+import pytest
+
+from dyngrasp.config import CellConfig
+from dyngrasp.eval.catch import run_catch
+
+pytestmark = pytest.mark.regression
+
+SEEDS = (0, 1, 2)
+FISH = 3
+TIME_LIMIT_S = 60.0
+MIN_ATTEMPTS = 6
+MIN_CATCHES = 4
+
+
+def test_the_product_path_catches_fish(tmp_path):
+    cfg = CellConfig()
+    assert (cfg.controller.perception, cfg.controller.tracker) == ("learned", "association")
+    cfg = cfg.model_copy(update={"sim": cfg.sim.model_copy(update={
+        "fish": cfg.sim.fish.model_copy(update={"count": FISH})})})
+    result = run_catch(cfg, len(SEEDS), SEEDS[0], TIME_LIMIT_S, tmp_path)
+    summary = json.dumps({k: result[k] for k in ("attempts", "catches", "failures", "lost_tracks")})
+    assert result["attempts"] >= MIN_ATTEMPTS, summary
+    assert result["catches"] >= MIN_CATCHES, summary
+    assert result["attempts"] - result["catches"] == sum(result["failures"].values())
