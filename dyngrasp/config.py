@@ -615,6 +615,21 @@ class TlsConfig(_Section):
     private_key: str | None = Field(None, description="Its private key.")
 
 
+class CpuBudgetConfig(_Section):
+    """Who gets the CPU first: the controller and the robot process, then perception."""
+
+    realtime_priority: int | None = Field(None, ge=1, le=99, description=(
+        "SCHED_FIFO priority for the controller and robot processes, where the OS permits it "
+        "(root or CAP_SYS_NICE; else a message and the normal scheduler). None: not asked for."))
+    control_nice: int = Field(-5, ge=-20, le=19, description=(
+        "Niceness of the controller and robot processes (below 0 needs permission; refused: "
+        "said, and left at 0)."))
+    perception_nice: int = Field(10, ge=0, le=19, description="Niceness of the perception process.")
+    perception_batch: bool = Field(True, description=(
+        "Perception under SCHED_BATCH: the kernel treats it as a CPU-bound batch job and lets "
+        "the controller's wake-ups preempt it."))
+
+
 class ServiceConfig(_Section):
     """The cell over Zenoh: endpoints, rates and the staleness limits of every input."""
 
@@ -635,6 +650,7 @@ class ServiceConfig(_Section):
         "they carry, waiting that long."))
     auth: AuthConfig = AuthConfig()
     tls: TlsConfig = TlsConfig()
+    cpu: CpuBudgetConfig = CpuBudgetConfig()
 
     @model_validator(mode="after")
     def _tls_has_certificates(self):

@@ -52,9 +52,54 @@ def _spawn(args: list[str]) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-m", "dyngrasp.cli", *args], stdout=sys.stderr)
 
 
+class _Health:
+    """The last status of each run of the controller and perception processes (a restarted
+    process starts its counters again), and the cell's real-time figures from them."""
+
+    def __init__(self):
+        self.control: list[dict] = [{}]
+        self.perceive: list[dict] = [{}]
+        self._perceive_first: list[tuple[float, int] | None] = [None]
+
+    def on_control(self, sample) -> None:
+        self.control[-1] = from_json(sample.payload.to_bytes())
+
+    def on_perceive(self, sample) -> None:
+        st = from_json(sample.payload.to_bytes())
+        if self._perceive_first[-1] is None:
+            self._perceive_first[-1] = (time.monotonic(), int(st.get("published", 0)))
+        self.perceive[-1] = {**st, "_seen_s": time.monotonic()}
+
+    def restarted(self, name: str) -> None:
+        if name == "control":
+            self.control.append({})
+        elif name == "perceive":
+            self.perceive.append({})
+            self._perceive_first.append(None)
+
+    def figures(self) -> dict:
+        servo = [c.get("servo", {}) for c in self.control if c]
+        ticks = sum(s.get("ticks", 0) for s in servo)
+        skipped = sum(s.get("states_skipped", 0) for s in servo)
+        misses = sum(s.get("deadline_misses", 0) for s in servo)
+        p99 = [s["tick_us_p99"] for s in servo if s.get("tick_us_p99") is not None]
+        frames = seconds = 0.0
+        for st, first in zip(self.perceive, self._perceive_first):
+            if st and first is not None:
+                frames += st.get("published", 0) - first[1]
+                seconds += st["_seen_s"] - first[0]
+        return {"controller_ticks": ticks,
+                "controller_states_skipped_rate": skipped / (ticks + skipped) if ticks else None,
+                "controller_deadline_miss_rate": misses / ticks if ticks else None,
+                "controller_tick_us_p99": max(p99) if p99 else None,
+                "perception_hz": frames / seconds if seconds > 0 else None}
+
+
 def run_demo(cfg: CellConfig, episodes: int, seed: int, time_limit_s: float,
-             run_dir: Path = Path("runs/demo"), realtime: bool = True) -> dict:
-    """Run the cell as processes until the sim is done; returns the sim's figures. The HTML
+             run_dir: Path = Path("runs/demo"), realtime: bool = True, max_restarts: int = 3) -> dict:
+    """Run the cell as processes until the sim is done; returns the sim's figures with the
+    cell's real-time figures and `node_restarts`. A controller or perception process that dies
+    is started again (at most max_restarts times each) and the episode goes on. The HTML
     report goes to run_dir/report/index.html."""
     run_dir.mkdir(parents=True, exist_ok=True)
     cell = run_dir / "cell.json"            # every process reads the same, validated cell
@@ -74,20 +119,32 @@ def run_demo(cfg: CellConfig, episodes: int, seed: int, time_limit_s: float,
     if not realtime:
         sim_args.append("--no-realtime")
     sim = _spawn(sim_args)
-    nodes = [_spawn(["control", "--config", str(cell)]), _spawn(["perceive", "--config", str(cell)])]
+    names = ("control", "perceive")
+    nodes = {n: _spawn([n, "--config", str(cell)]) for n in names}
+    restarts = {n: 0 for n in names}
     keys = CellKeys(cfg.name, cfg.service.camera)
-    narrator = _Narrator(cfg.sim.fish.count)
+    narrator, health = _Narrator(cfg.sim.fish.count), _Health()
     session = open_session(cfg.service, robot=cfg.name, user=os.environ.get("DYNGRASP_USER", "operator"))
     subs = [session.declare_subscriber(keys.events, narrator.controller),
-            session.declare_subscriber(keys.sim_events, narrator.sim)]
+            session.declare_subscriber(keys.sim_events, narrator.sim),
+            session.declare_subscriber(keys.status, health.on_control),
+            session.declare_subscriber(keys.perception_status, health.on_perceive)]
     try:
         deadline = time.monotonic() + episodes * time_limit_s * 4 + 120
         while sim.poll() is None:
             if time.monotonic() > deadline:
                 raise DyngraspError("demo: the sim did not finish in time")
-            if any(n.poll() is not None for n in nodes):
-                raise DyngraspError("demo: a node exited early: " + ", ".join(
-                    f"{n.args[3]} rc={n.returncode}" for n in nodes if n.returncode is not None))
+            for name, proc in nodes.items():
+                if proc.poll() is None:
+                    continue
+                if restarts[name] >= max_restarts:
+                    raise DyngraspError(f"demo: {name} exited (rc={proc.returncode}) after "
+                                        f"{restarts[name]} restarts; giving up")
+                restarts[name] += 1
+                progress(f"demo: {name} exited (rc={proc.returncode}); restarting it "
+                         f"({restarts[name]}/{max_restarts})")
+                health.restarted(name)
+                nodes[name] = _spawn([name, "--config", str(cell)])
             time.sleep(0.2)
         if sim.returncode != 0:
             raise DyngraspError(f"demo: the sim exited with {sim.returncode}")
@@ -95,15 +152,16 @@ def run_demo(cfg: CellConfig, episodes: int, seed: int, time_limit_s: float,
         for s in subs:
             s.undeclare()
         session.close()
-        for p in [sim, *nodes]:
+        for p in [sim, *nodes.values()]:
             if p.poll() is None:
                 p.terminate()
-        for p in [sim, *nodes]:
+        for p in [sim, *nodes.values()]:
             try:
                 p.wait(timeout=15)
             except subprocess.TimeoutExpired:
                 p.kill()
-    bad = [f"{p.args[3]} rc={p.returncode}" for p in nodes if p.returncode != 0]
+    bad = [f"{n} rc={p.returncode}" for n, p in nodes.items() if p.returncode != 0]
     if bad:
         raise DyngraspError("demo: unclean shutdown: " + ", ".join(bad))
-    return json.loads(report.read_text())
+    return {**json.loads(report.read_text()), **health.figures(),
+            "node_restarts": sum(restarts.values()), "node_restarts_by_node": restarts}

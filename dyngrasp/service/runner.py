@@ -10,6 +10,7 @@ from typing import Callable
 
 from dyngrasp.config import CellConfig
 from dyngrasp.output import progress
+from dyngrasp.service.cpu import apply_cpu_budget
 from dyngrasp.service.session import open_session
 
 
@@ -20,6 +21,7 @@ def serve(cfg: CellConfig, name: str, make_node: Callable, run: Callable, listen
     The node's `stop` event is what the signals set; its `shutdown` (or `close`) runs before the
     session is closed, so that the interpreter never hangs on a live callback at exit."""
     sys.setswitchinterval(cfg.service.gil_switch_interval_s)
+    apply_cpu_budget(name, cfg.service.cpu)
     session = open_session(cfg.service, listen=listen, robot=cfg.name, user=user or name, node=True)
     node = None
     try:

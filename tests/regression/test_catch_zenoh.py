@@ -38,11 +38,47 @@ def test_demo_over_zenoh_catches_fish(tmp_path):
     assert done.returncode == 0, done.stderr[-3000:]
     result = json.loads(done.stdout.strip().splitlines()[-1])
     keys = {"episodes", "attempts", "catches", "attempt_success_rate", "object_success_rate",
-            "time_to_grasp_s_median", "failures", "lost_tracks", "realtime_factor", "per_episode"}
+            "time_to_grasp_s_median", "failures", "lost_tracks", "realtime_factor", "per_episode",
+            "controller_states_skipped_rate", "controller_deadline_miss_rate",
+            "controller_tick_us_p99", "perception_hz", "node_restarts"}
     assert keys <= set(result)
     caught = result["per_episode"][0]["fish_caught"]
     assert caught >= MIN_FISH_CAUGHT, done.stderr[-3000:]
     assert result["attempt_success_rate"] >= MIN_ATTEMPT_SUCCESS
-    assert result["malformed_commands"] == 0
+    assert result["malformed_commands"] == 0 and result["node_restarts"] == 0
+    assert result["controller_ticks"] > 1000 and result["perception_hz"] > 1
     assert "caught fish" in done.stderr      # live progress was shown
     assert (tmp_path / "report" / "index.html").stat().st_size > 0
+
+
+def test_a_killed_perception_node_is_restarted_and_the_demo_finishes(tmp_path):
+    """kill -9 of the perception process mid-episode: the demo starts it again, counts it, and
+    ends with rc 0 (the controller stops approaching while perception is stale)."""
+    import os
+    import signal
+    import time
+
+    demo = subprocess.Popen(
+        [sys.executable, "-m", "dyngrasp.cli", "demo", "--perception", "oracle", "--episodes", "1",
+         "--seed", "0", "--fish", "1", "--time-limit", "25", "--endpoint", free_endpoint(),
+         "--out", str(tmp_path), "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        victim = None
+        while victim is None and time.monotonic() < deadline and demo.poll() is None:
+            time.sleep(1.0)
+            found = subprocess.run(["pgrep", "-f", f"dyngrasp.cli perceive --config {tmp_path}"],
+                                   capture_output=True, text=True).stdout.split()
+            if found and time.monotonic() > deadline - 110:   # up for a few seconds first
+                victim = int(found[0])
+        assert victim is not None, "no perception process seen"
+        time.sleep(4.0)
+        os.kill(victim, signal.SIGKILL)
+        out, err = demo.communicate(timeout=240)
+    finally:
+        if demo.poll() is None:
+            demo.kill()
+    assert demo.returncode == 0, err[-3000:]
+    result = json.loads(out.strip().splitlines()[-1])
+    assert result["node_restarts"] == 1 and result["node_restarts_by_node"]["perceive"] == 1
+    assert "restarting it (1/3)" in err

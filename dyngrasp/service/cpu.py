@@ -1,0 +1,49 @@
+"""The cell's CPU budget, with what the OS offers: the controller and the robot process first
+(niceness below 0, SCHED_FIFO where permitted), perception after them (niceness, SCHED_BATCH)
+and working on the newest frame only (its inbox keeps one). Refusals are said, never fatal."""
+
+from __future__ import annotations
+
+import os
+
+from dyngrasp.config import CpuBudgetConfig
+from dyngrasp.output import progress
+
+FIRST = ("control", "sim")
+
+
+def apply_cpu_budget(role: str, cfg: CpuBudgetConfig) -> dict:
+    """Set this process's scheduling for `role` (control, sim, perceive); returns what it got."""
+    got: dict = {"role": role}
+    nice = cfg.control_nice if role in FIRST else cfg.perception_nice if role == "perceive" else 0
+    got["nice"] = _nice(role, nice)
+    if role in FIRST and cfg.realtime_priority is not None:
+        got["policy"] = _policy(role, "SCHED_FIFO", cfg.realtime_priority)
+    elif role == "perceive" and cfg.perception_batch:
+        got["policy"] = _policy(role, "SCHED_BATCH", 0)
+    return got
+
+
+def _nice(role: str, value: int) -> int:
+    current = os.nice(0)
+    if value == current:
+        return current
+    try:
+        return os.nice(value - current)
+    except PermissionError:
+        progress(f"{role}: niceness {value} not permitted (needs CAP_SYS_NICE); staying at {current}")
+        return current
+
+
+def _policy(role: str, name: str, priority: int) -> str:
+    policy = getattr(os, name, None)
+    if policy is None:
+        progress(f"{role}: {name} not offered on this OS; normal scheduling")
+        return "SCHED_OTHER"
+    try:
+        os.sched_setscheduler(0, policy, os.sched_param(priority))
+        return name
+    except (PermissionError, OSError) as err:
+        progress(f"{role}: {name} refused ({err.strerror or err}); normal scheduling "
+                 "(real-time priority needs root or CAP_SYS_NICE and an rtprio limit)")
+        return "SCHED_OTHER"
