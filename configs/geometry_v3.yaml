@@ -6,7 +6,7 @@
 init: weights/geometry_v2.pt
 data: ~/.cache/dyngrasp/data/geometry_v3
 out: runs/geometry_v3
-steps: 5000
+steps: 6000
 lr: 0.0004
 poly_power: 0.9
 seeds: 256

@@ -234,8 +234,7 @@ def _sim(args: argparse.Namespace) -> int:
         return 0
 
     return serve(cfg, "sim", lambda s: SimNode(cfg, s, realtime=not args.no_realtime, viewer=args.viewer),
-                 run, listen=True,
-                 user="robot")
+                 run, listen=cfg.service.rendezvous == "robot", user="robot")
 
 
 def _perceive(args: argparse.Namespace) -> int:
@@ -251,7 +250,8 @@ def _control(args: argparse.Namespace) -> int:
     from dyngrasp.service.runner import serve
 
     cfg = _cell(args)
-    return serve(cfg, "control", lambda s: ControlNode(cfg, s), lambda n: n.run() or 0)
+    return serve(cfg, "control", lambda s: ControlNode(cfg, s), lambda n: n.run() or 0,
+                 listen=cfg.service.rendezvous == "control")
 
 
 def _router(args: argparse.Namespace) -> int:

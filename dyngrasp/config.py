@@ -624,7 +624,10 @@ class CpuBudgetConfig(_Section):
     control_nice: int = Field(-5, ge=-20, le=19, description=(
         "Niceness of the controller and robot processes (below 0 needs permission; refused: "
         "said, and left at 0)."))
-    perception_nice: int = Field(10, ge=0, le=19, description="Niceness of the perception process.")
+    perception_nice: int = Field(0, ge=0, le=19, description=(
+        "Niceness of the perception process. Above 0 it also yields to every other job on the "
+        "machine (a CPU hog beside the cell starved it of frames): 0 keeps it level with them, "
+        "below the controller."))
     perception_batch: bool = Field(True, description=(
         "Perception under SCHED_BATCH: the kernel treats it as a CPU-bound batch job and lets "
         "the controller's wake-ups preempt it."))
@@ -634,7 +637,11 @@ class ServiceConfig(_Section):
     """The cell over Zenoh: endpoints, rates and the staleness limits of every input."""
 
     endpoint: str = Field("tcp/127.0.0.1:7447", pattern=r"^(tcp|udp|tls|quic)/.+:\d+$",
-                          description="Where the robot process listens; every other node connects here.")
+                          description="Where the rendezvous node listens; every other node and client connects here.")
+    rendezvous: Literal["control", "robot"] = Field("control", description=(
+        "The node that listens on `endpoint`: the controller daemon (reachable, and the cell's "
+        "meeting point, while the robot process is down or restarting; the others reconnect "
+        "when it comes back), or the robot process."))
     peers: tuple[str, ...] = Field((), description=(
         "More endpoints to connect to: other cells' robot processes, or routers, on one network."))
     camera: str = Field("wrist", pattern=r"^[A-Za-z0-9_\-]+$", description="Camera name in key expressions.")

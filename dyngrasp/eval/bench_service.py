@@ -181,6 +181,8 @@ def _transport(cfg: CellConfig, session, frames: int, seed: int) -> list[float]:
 def run(cfg: CellConfig, duration_s: float = 10.0, frames: int = 30, flood_hz: float = 1000.0,
         seed: int = 0, endpoint: str = "tcp/127.0.0.1:7457") -> dict:
     cfg = with_overrides(cfg, endpoint=endpoint, perception="analytic")
+    # This process plays the robot and is the rendezvous the nodes connect to.
+    cfg = cfg.model_copy(update={"service": cfg.service.model_copy(update={"rendezvous": "robot"})})
     cell = Path("runs/bench_service")
     cell.mkdir(parents=True, exist_ok=True)
     path = cell / "cell.json"

@@ -136,3 +136,19 @@ def test_robot_frozen_then_resumed(cell):
         os.kill(sim.pid, signal.SIGCONT)
     s = wait_until(lambda: (s := _status(client)) and s["inputs"]["robot"]["ok"] and s, 20, "robot back")
     assert s["servo"]["restarts"] == restarts + 1   # re-seeded from the measured state
+
+
+def test_the_daemon_answers_while_the_robot_process_is_down_and_the_robot_rejoins(cell):
+    """The controller daemon is the cell's rendezvous: with the robot process killed, status
+    still answers (within 2 s), and a restarted robot process joins again."""
+    import time
+
+    c, client = cell
+    os.kill(c.procs["sim"].pid, signal.SIGKILL)
+    c.procs["sim"].wait()
+    wait_until(lambda: (s := _status(client)) and not s["inputs"]["robot"]["ok"], 10, "robot reported stale")
+    t0 = time.monotonic()
+    s = client.status(timeout_s=2.0)
+    assert time.monotonic() - t0 < 2.0 and s["state"] == "ready"
+    c.start("sim")
+    wait_until(lambda: (s := _status(client)) and s["inputs"]["robot"]["ok"], 60, "the robot process back")

@@ -18,9 +18,9 @@ def _in_child(role: str, **cfg) -> dict:
     return {**json.loads(out.stdout.strip().splitlines()[-1]), "stderr": out.stderr}
 
 
-def test_perception_runs_nicer_and_as_a_batch_job():
-    got = _in_child("perceive")
-    assert got["now_nice"] >= 10 and got["sched"] == os.SCHED_BATCH
+def test_perception_can_run_nicer_and_runs_as_a_batch_job():
+    got = _in_child("perceive", perception_nice=5)
+    assert got["now_nice"] >= 5 and got["sched"] == os.SCHED_BATCH
 
 
 def test_the_controller_asks_for_real_time_and_says_when_refused():

@@ -22,9 +22,11 @@ def test_robot_and_controller_through_a_router(tmp_path):
     c = Cell(tmp_path, fish=1)
     robot_cfg = c.cfg.model_dump()
     robot_cfg["service"]["peers"] = [router_ep]          # the robot process joins the router
+    robot_cfg["service"]["rendezvous"] = "robot"         # and is the cell's own meeting point
     c.path.write_text(json.dumps(robot_cfg))
     control_cfg = c.cfg.model_dump()
     control_cfg["service"]["endpoint"] = router_ep       # the controller knows only the router
+    control_cfg["service"]["rendezvous"] = "robot"
     control_path = tmp_path / "control.json"
     control_path.write_text(json.dumps(control_cfg))
     c.ARGS = {**Cell.ARGS, "sim": ["--time-limit", "600", "--wait-for", "control"]}
