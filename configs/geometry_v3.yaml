@@ -20,5 +20,5 @@ point_jitter_m: 0.001
 validation_frames: 24
 checkpoint_every: 250
 log_every: 50
-threads: 2
+threads: 1
 seed: 4

@@ -309,3 +309,26 @@ def test_colour_augmentations_repaint_per_object_and_drop_colours(tiny_data):
     assert changed >= 1
     off = GeometryTrainConfig(data="x", color_jitter=0.0)
     assert np.allclose(augment_colors(frame, rng, off), frame.colors)
+
+
+@pytest.mark.parametrize("paint", ["orange", "grey", "green", "pink", "black", "none"])
+def test_objectness_does_not_depend_on_hue(paint):
+    """The bin-picking weights see an object by its shape: the same fish on the same floor,
+    painted any colour (or with no colours given), is an object and gets grasps."""
+    from dyngrasp.learned.pipeline import encode
+    from dyngrasp.perception.detector import GraspDetector
+
+    rgb = {"orange": (0.8, 0.4, 0.1), "grey": (0.5, 0.5, 0.5), "green": (0.2, 0.65, 0.25),
+           "pink": (1.0, 0.55, 0.75), "black": (0.05, 0.05, 0.05), "none": None}[paint]
+    cloud, colors = fish_on_floor()
+    n_fish = len(fish_cloud())
+    if rgb is not None:
+        colors[:n_fish] = rgb
+    det = GraspDetector.from_preset("bin_picking")
+    given = None if rgb is None else colors
+    learned = det.detector
+    enc = encode(learned.net, learned.camera, cloud, np.zeros_like(cloud) if given is None else given)
+    objectness = torch.softmax(enc.objectness, dim=1)[:, 1].detach().numpy()
+    assert np.median(objectness[:n_fish]) > 0.5
+    gg, _ = det.get_grasp(cloud, given, approach=np.array([0.0, 0.0, 1.0]), approach_thresh=np.radians(30))
+    assert len(gg) >= 1
