@@ -73,7 +73,7 @@ def run_sizes(cfg: CellConfig, sizes: list[tuple[int, int]], detector: str = "an
     first = out[f"{sizes[0][0]}x{sizes[0][1]}"]
     return {**first, "sizes": {k: {m: v[m] for m in ("total_ms_median", "total_ms_p95", "stages_ms",
                                                       "raw_points_per_frame", "points_per_frame",
-                                                      "grasps_per_frame")}
+                                                      "grasps_per_frame", "no_grasp_frames")}
                                for k, v in out.items()}}
 
 
@@ -107,5 +107,6 @@ def run(cfg: CellConfig, detector: str = "analytic", frames: int = 60, seed: int
             progress(f"frame {k + 1}/{frames}: {np.median(stats.totals):.1f} ms median so far")
     tank.close()
     return {**stats.summary(),
+            "no_grasp_frames": perception.no_grasp_frames,
             "postprocess_100_ms_median": float(np.median(post100)) if post100 else None,
             "frames": frames, "scene": "tank", "detector": detector, "seed": seed}

@@ -58,3 +58,14 @@ def test_bench_perception_prints_its_keys():
     assert set(out["stages_ms"]) == {"cloud", "normals_clusters", "candidates", "nms",
                                      "collision_centering"}
     assert out["points_per_frame"] > 0
+
+
+def test_bench_perception_times_each_frame_size_on_a_strided_cloud():
+    from dyngrasp.eval.bench_perception import run_sizes
+
+    out = run_sizes(CellConfig(), [(320, 240), (640, 480)], frames=2, seed=0)
+    assert set(out["sizes"]) == {"320x240", "640x480"}
+    small, large = out["sizes"]["320x240"], out["sizes"]["640x480"]
+    assert "no_grasp_frames" in small and out["total_ms_median"] == small["total_ms_median"]
+    # Read at a stride of 2, the larger frame gives about the same cloud.
+    assert abs(large["raw_points_per_frame"] - small["raw_points_per_frame"]) < 0.25 * small["raw_points_per_frame"]
