@@ -2,7 +2,10 @@
 LIFTING -> TRANSPORT -> READY. It sees perception results and robot state only.
 
 Each perception result runs lines 6-25 (select or associate, buffer, predict, trigger or
-pre-grasp target); `step` runs at the servo rate and returns the motion goal and gripper action.
+pre-grasp target); `step` runs at the servo rate and returns a `ControllerOutput` (goal, gripper
+command, state, what it tracks and predicts). Where the tracked object is measured lives in
+`target_estimate.py`, the poses and line 18's test in `grasp_poses.py`; `dyngrasp/cell.py`
+wires it to the servo.
 """
 
 from __future__ import annotations

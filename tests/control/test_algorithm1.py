@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from dyngrasp.config import ControllerConfig, GripperConfig, WorkspaceConfig
-from dyngrasp.control.algorithm1 import (DynamicGraspController, State, level_grasp,
-                                         pregrasp_pose, trigger_reached)
+from dyngrasp.control.algorithm1 import DynamicGraspController, State
+from dyngrasp.control.grasp_poses import level_grasp, pregrasp_pose, trigger_reached
 from dyngrasp.control.predictors import MomentumPredictor
 from dyngrasp.control.safety import WorkspaceBox
 from dyngrasp.control.trackers import NearestTracker
@@ -282,7 +282,7 @@ def test_the_trigger_is_checked_between_frames_when_the_tcp_arrives():
 
 
 def test_the_wrist_turns_to_the_reachable_half_turn_through_neutral():
-    from dyngrasp.control.algorithm1 import wrist_yaw_goal
+    from dyngrasp.control.grasp_poses import wrist_yaw_goal
 
     lim = np.radians(100)
     # Within the limit: the half turn nearer the wrist.
@@ -492,3 +492,17 @@ def test_a_new_track_waits_for_a_frame_from_the_ready_pose():
     assert c.state is State.READY
     c.on_perception(result([g], 1.6), 1.6, FAR_TCP)
     assert c.state is State.TRACKING
+
+
+def test_step_returns_one_typed_output_and_observers_see_each_measurement():
+    c = make_ctrl(PAPER)
+    seen = []
+    c.observers.append(lambda kind, data: seen.append((kind, data)))
+    v = np.array([0.1, 0.0, 0.0])
+    t = track_moving(c, v, frames=3)
+    out = c.step(t + 0.01, FAR_TCP, 0.085)
+    assert out.state is State.TRACKING and out.goal is c.goal
+    assert out.target is not None and out.prediction is not None
+    measured = [d for k, d in seen if k == "measured"]
+    assert len(measured) == 3 and all(d["track"] == measured[0]["track"] for d in measured)
+    assert any(k == "associated" for k, _ in seen)
