@@ -25,5 +25,5 @@ color_jitter: 0.1
 validation_pairs: 40
 log_every: 50
 checkpoint_every: 500
-threads: 2
+threads: 1
 seed: 0

@@ -23,8 +23,9 @@ def tiny_data(tmp_path_factory):
     cache = tmp_path_factory.mktemp("cache")
     mp = pytest.MonkeyPatch()
     mp.setenv("DYNGRASP_CACHE", str(cache))
-    manifest = generate(CellConfig(), DataConfig(pool_objects=2, scenes=1, objects_per_scene=2,
-                                                 views_per_scene=2, label_points=24), out, progress=False)
+    manifest = generate(CellConfig(), DataConfig(pool_objects=1, mesh_objects=1, scenes=1,
+                                                 objects_per_scene=2, views_per_scene=2,
+                                                 label_points=24), out, progress=False)
     mp.undo()
     return out, manifest
 
@@ -34,6 +35,8 @@ def test_data_generate_writes_labelled_views(tiny_data):
 
     out, manifest = tiny_data
     assert manifest["frames"] >= 1 and manifest["points"] > 0 and manifest["size_mb"] > 0
+    assert manifest["pool_objects"][1].startswith("urdf")   # a random_urdfs training mesh
+    assert int(manifest["pool_objects"][1][4:]) < 600
     data = GeometryDataset(out)
     f = data.frames[0]
     assert f.points.shape[1] == 3 and (f.points[:, 2] > 0).all()
@@ -43,6 +46,24 @@ def test_data_generate_writes_labelled_views(tiny_data):
     assert lab.scores.shape == (len(seeds), 300, 12, 5)
     assert 0 <= lab.scores.min() and lab.scores.max() <= 1.0
     assert np.allclose(lab.views.max(axis=1)[lab.views.max(axis=1) > 0], 1.0)
+
+
+def test_a_rerun_keeps_the_scenes_written_and_a_new_recipe_starts_over(tiny_data, tmp_path, monkeypatch):
+    import shutil
+
+    from dyngrasp.data.generate import generate
+
+    monkeypatch.setenv("DYNGRASP_CACHE", str(tmp_path / "cache"))
+    out = tmp_path / "copy"
+    shutil.copytree(tiny_data[0], out)
+    scene = out / "scenes" / "0.npz"
+    before = scene.stat().st_mtime_ns
+    data = DataConfig(pool_objects=1, mesh_objects=1, scenes=1, objects_per_scene=2,
+                      views_per_scene=2, label_points=24)
+    generate(CellConfig(), data, out, progress=False)
+    assert scene.stat().st_mtime_ns == before          # kept, not made again
+    generate(CellConfig(), data.model_copy(update={"seed": 1}), out, progress=False)
+    assert scene.stat().st_mtime_ns != before          # another recipe: made anew
 
 
 def test_folders_load_as_one_set_each_with_its_own_pool(tiny_data, tmp_path):
