@@ -5,11 +5,11 @@
 #   dyngrasp train association --config configs/association_v2.yaml --export weights/association_v2.pt
 data: ~/.cache/dyngrasp/data/geometry_v3
 geometry_weights: weights/geometry_v3.pt
-fish_sequences: 60
+fish_sequences: 30
 fish_duration_s: 4.0
 fish_colors: random
 out: runs/association_v2
-steps: 4000
+steps: 3000
 lr: 0.001
 poly_power: 0.9
 pairs_per_step: 4
