@@ -401,7 +401,7 @@ class AnalyticDetectorConfig(_Section):
 class LearnedDetectorConfig(_Section):
     """The learned geometry module (GSNet-shaped) at inference."""
 
-    weights: str = Field("weights/geometry_v1.pt", description=(
+    weights: str = Field("weights/geometry_v3.pt", description=(
         "Checkpoint; a relative path is looked up from the working folder, then the repository."))
     seeds: int = Field(1024, ge=1, le=8192, description="Graspable points sampled (paper: M = 1024).")
     objectness_thresh: float = Field(0.5, ge=0, le=1)
@@ -432,7 +432,7 @@ class LearnedDetectorConfig(_Section):
         "(~18 ms a tank frame) and fish tracking lost by it, so it is on in "
         "configs/bin_picking.yaml and off by default (docs/learned.md)."))
     threads: int = Field(2, ge=1, le=64, description="torch CPU threads.")
-    association_weights: str | None = Field("weights/association_v1.pt", description=(
+    association_weights: str | None = Field("weights/association_v2.pt", description=(
         "The temporal association module's checkpoint: its feature vectors become each "
         "grasp's features (what `--tracker association` compares). None: seed features."))
 

@@ -182,7 +182,7 @@ def fish_on_floor() -> tuple[np.ndarray, np.ndarray]:
 
 
 def test_the_committed_weights_load_and_find_grasps_on_a_sample_frame():
-    """The default checkpoint (weights/geometry_v1.pt) on a synthetic fish lying on a floor,
+    """The default checkpoint (perception.learned.weights) on a synthetic fish lying on a floor,
     seen from above, through the SDK-shaped call (voxels, outliers, network, post-processing)."""
     from dyngrasp.perception.detector import GraspDetector
 
@@ -295,12 +295,13 @@ def test_a_few_training_steps_lower_the_loss(tiny_data, tmp_path):
 
 
 def test_association_weights_of_other_geometry_weights_are_refused():
-    """association_v1 was trained on geometry_v1's features; the bin-picking weights have the
+    """association_v1 was trained on geometry_v1's features; other geometry weights have the
     same shapes and other features, so pairing them is an error that names both files."""
     from dyngrasp.config import PerceptionConfig
     from dyngrasp.perception.detector import make_detector
 
-    cfg = PerceptionConfig(learned=LearnedDetectorConfig(weights="weights/geometry_v2.pt"))
+    cfg = PerceptionConfig(learned=LearnedDetectorConfig(weights="weights/geometry_v2.pt",
+                                                         association_weights="weights/association_v1.pt"))
     with pytest.raises(CheckpointError, match=r"association_v1\.pt: trained on the features of "
                                               r"weights/geometry_v1\.pt.*geometry_v2\.pt"):
         make_detector(cfg, "learned")

@@ -17,8 +17,9 @@ pytestmark = pytest.mark.regression
 SEEDS = (0, 1, 2)
 FISH = 3
 TIME_LIMIT_S = 60.0
+# Measured 2026-12-22 (geometry_v3 + association_v2): 9/9 fish, 9 of 12 attempts.
 MIN_ATTEMPTS = 6
-MIN_CATCHES = 4
+MIN_CATCHES = 6
 
 
 def test_the_product_path_catches_fish(tmp_path):
