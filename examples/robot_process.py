@@ -3,7 +3,8 @@
     python examples/robot_process.py [--endpoint tcp/127.0.0.1:7447] [--seconds 10]
     dyngrasp control                 # in another terminal: the controller drives this "robot"
 
-It listens on the cell's endpoint, declares the `robot` liveliness token, publishes RobotState
+It joins the cell at its endpoint (where the controller daemon, the rendezvous, listens; with
+`service.rendezvous: robot` it would listen there itself), declares the `robot` liveliness token, publishes RobotState
 at 500 Hz (stamps from its own clock), applies each JointCommand and holds where it is when
 commands are older than 50 ms. A real bridge would also publish wrist frames (RgbdFrame on
 camera/<cam>/rgbd, base_T_cam from the encoders at capture) and drive a real gripper. Here the
@@ -27,7 +28,8 @@ def main(endpoint: str, seconds: float) -> None:
     cfg = CellConfig()
     service = cfg.service.model_copy(update={"endpoint": endpoint})
     keys = CellKeys(cfg.name, service.camera)
-    session = open_session(service, listen=True, robot=cfg.name, user="robot")
+    session = open_session(service, listen=service.rendezvous == "robot", robot=cfg.name,
+                           user="robot", node=True)
     commands = Inbox(msg.decoder(msg.JointCommand))
     sub = session.declare_subscriber(keys.robot_command, commands)
     pub = session.declare_publisher(keys.robot_state, encoding=msg.RobotState.encoding(), express=True)

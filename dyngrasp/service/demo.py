@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -152,15 +153,20 @@ def run_demo(cfg: CellConfig, episodes: int, seed: int, time_limit_s: float,
         for s in subs:
             s.undeclare()
         session.close()
+        terminated = set()
         for p in [sim, *nodes.values()]:
             if p.poll() is None:
                 p.terminate()
+                terminated.add(p.pid)
         for p in [sim, *nodes.values()]:
             try:
                 p.wait(timeout=15)
             except subprocess.TimeoutExpired:
                 p.kill()
-    bad = [f"{n} rc={p.returncode}" for n, p in nodes.items() if p.returncode != 0]
+    # A node still starting up (a restarted one) may meet SIGTERM before its handler is in
+    # place: ended by our own signal, that is a clean stop too.
+    bad = [f"{n} rc={p.returncode}" for n, p in nodes.items()
+           if p.returncode != 0 and not (p.pid in terminated and p.returncode == -signal.SIGTERM)]
     if bad:
         raise DyngraspError("demo: unclean shutdown: " + ", ".join(bad))
     return {**json.loads(report.read_text()), **health.figures(),

@@ -64,16 +64,23 @@ def test_a_killed_perception_node_is_restarted_and_the_demo_finishes(tmp_path):
          "--out", str(tmp_path), "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 120
-        victim = None
-        while victim is None and time.monotonic() < deadline and demo.poll() is None:
+        started = None
+        killed = False
+        while not killed and time.monotonic() < deadline and demo.poll() is None:
             time.sleep(1.0)
             found = subprocess.run(["pgrep", "-f", f"dyngrasp.cli perceive --config {tmp_path}"],
                                    capture_output=True, text=True).stdout.split()
-            if found and time.monotonic() > deadline - 110:   # up for a few seconds first
-                victim = int(found[0])
-        assert victim is not None, "no perception process seen"
-        time.sleep(4.0)
-        os.kill(victim, signal.SIGKILL)
+            if not found:
+                continue
+            started = started or time.monotonic()
+            if time.monotonic() - started < 8.0:   # up and serving for a few seconds first
+                continue
+            try:
+                os.kill(int(found[0]), signal.SIGKILL)
+                killed = True
+            except ProcessLookupError:   # it went between the lookup and the kill: look again
+                continue
+        assert killed, "no perception process to kill"
         out, err = demo.communicate(timeout=240)
     finally:
         if demo.poll() is None:

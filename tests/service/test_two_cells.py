@@ -23,10 +23,13 @@ def _q(client) -> np.ndarray | None:
 def test_no_cross_talk(tmp_path):
     a = Cell(tmp_path, fish=1, name="arm_a")
     b = Cell(tmp_path, fish=1, name="arm_b")
-    d = b.cfg.model_dump()
-    d["service"]["peers"] = [a.cfg.service.endpoint]          # one network, two robots
-    b.cfg = CellConfig.model_validate(d)
-    b.path.write_text(json.dumps(d))
+    for cell in (a, b):   # no controllers here: each robot process is its cell's rendezvous
+        d = cell.cfg.model_dump()
+        d["service"]["rendezvous"] = "robot"
+        if cell is b:
+            d["service"]["peers"] = [a.cfg.service.endpoint]   # one network, two robots
+        cell.cfg = CellConfig.model_validate(d)
+        cell.path.write_text(json.dumps(d))
     for cell in (a, b):
         cell.ARGS = {**Cell.ARGS, "sim": ["--time-limit", "600"]}
         cell.start("sim")
