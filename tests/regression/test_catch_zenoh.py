@@ -60,7 +60,7 @@ def test_a_killed_perception_node_is_restarted_and_the_demo_finishes(tmp_path):
 
     demo = subprocess.Popen(
         [sys.executable, "-m", "dyngrasp.cli", "demo", "--perception", "oracle", "--episodes", "1",
-         "--seed", "0", "--fish", "1", "--time-limit", "25", "--endpoint", free_endpoint(),
+         "--seed", "0", "--fish", "4", "--time-limit", "40", "--endpoint", free_endpoint(),
          "--out", str(tmp_path), "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 120
@@ -73,7 +73,7 @@ def test_a_killed_perception_node_is_restarted_and_the_demo_finishes(tmp_path):
             if not found:
                 continue
             started = started or time.monotonic()
-            if time.monotonic() - started < 8.0:   # up and serving for a few seconds first
+            if time.monotonic() - started < 3.0:   # up and serving for a moment first
                 continue
             try:
                 os.kill(int(found[0]), signal.SIGKILL)
