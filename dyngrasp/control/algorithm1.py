@@ -376,7 +376,5 @@ class DynamicGraspController:
                 self._releasing = False
                 self._emit("released", now_s)
                 self._go_ready(now_s, "released")
-        tracking = self.target is not None
-        return ControllerOutput(self.goal, self.gripper_action, self.state,
-                                self.target if tracking else None,
-                                self.prediction if tracking else None)
+        return ControllerOutput(self.goal, self.gripper_action, self.state, self.target,
+                                self.prediction if self.target is not None else None)

@@ -15,13 +15,12 @@ import numpy as np
 import zenoh
 
 from dyngrasp.config import CellConfig
-from dyngrasp.exceptions import MessageError
 from dyngrasp.perception.factory import make_perception
 from dyngrasp.perception.frame import RGBDFrame
 from dyngrasp.perception.object_row import OBJECT_DIM
 from dyngrasp.service import messages as msg
 from dyngrasp.service.keys import CellKeys
-from dyngrasp.service.session import JSON, Inbox, from_json, to_json
+from dyngrasp.service.session import JSON, Inbox, to_json
 
 
 class PerceiveNode:
