@@ -3,29 +3,29 @@ LIFTING -> TRANSPORT -> READY. It sees perception results and robot state only.
 
 Each perception result runs lines 6-25 (select or associate, buffer, predict, trigger or
 pre-grasp target); `step` runs at the servo rate and returns a `ControllerOutput` (goal, gripper
-command, state, what it tracks and predicts). Where the tracked object is measured lives in
-`target_estimate.py`, the poses and line 18's test in `grasp_poses.py`; `dyngrasp/cell.py`
-wires it to the servo.
+command, state, what it tracks and predicts). What is tracked and predicted lives in
+`target_track.py` (the object measured in `target_estimate.py`), the poses and line 18's test
+in `grasp_poses.py`; `dyngrasp/cell.py` wires it to the servo.
 """
 
 from __future__ import annotations
 
-from collections import deque
 from dataclasses import dataclass, field
 from enum import Enum
-from typing import Any, Callable
+from typing import Callable
 
 import numpy as np
 
 from dyngrasp.config import ControllerConfig, GripperConfig
-from dyngrasp.control.grasp_poses import level_grasp, pregrasp_pose, trigger_reached, wrist_yaw_goal
+from dyngrasp.control.grasp_poses import pregrasp_pose, trigger_reached
 from dyngrasp.control.predictors import Prediction, Predictor, unwrap_half_turn
 from dyngrasp.control.safety import WorkspaceBox
-from dyngrasp.control.target_estimate import TargetEstimator
+from dyngrasp.control.target_track import Observer, TargetTrack
 from dyngrasp.control.trackers import Tracker
-from dyngrasp.geometry import rot_z, tool_yaw, top_down_R
+from dyngrasp.geometry import tool_yaw, top_down_R
 from dyngrasp.perception.base import PerceptionResult
-from robots.gripper import base_T_tcp_from_grasp
+
+__all__ = ["ControllerOutput", "DynamicGraspController", "Event", "MotionGoal", "Observer", "State"]
 
 
 class State(Enum):
@@ -66,12 +66,6 @@ class ControllerOutput:
     prediction: Prediction | None
 
 
-# An observer is called with what the controller measured or picked: ("measured", {stamp_s,
-# position, yaw, speed, track}) per predictor update, ("associated", {grasps, features,
-# expected, picked}) per tracker pick. For scripts and logs; it must not change anything.
-Observer = Callable[[str, dict[str, Any]], None]
-
-
 class DynamicGraspController:
     """Algorithm 1. Call `on_perception` per perception result and `step` per servo tick."""
 
@@ -81,9 +75,8 @@ class DynamicGraspController:
                  on_event: Callable[[Event], None] | None = None):
         self.cfg, self.gripper_cfg = cfg, gripper
         self.tracker, self.predictor = tracker, predictor
-        self.estimator = TargetEstimator(cfg)
-        self.observers: list[Observer] = []
-        self.tracks = 0
+        self.observers: list[Observer] = []   # see `target_track.Observer`
+        self.track = TargetTrack(cfg, tracker, predictor, self.observers)
         self.region, self.surface_z = target_region, surface_z
         self.base_T_ready, self.base_T_drop = base_T_ready, base_T_drop
         self.on_event = on_event or (lambda e: None)
@@ -102,22 +95,17 @@ class DynamicGraspController:
 
     # --- bookkeeping --------------------------------------------------------------------------
 
+    @property
+    def target(self) -> np.ndarray | None:
+        """The grasp tracked (base frame), None when not tracking."""
+        return self.track.target
+
+    @property
+    def prediction(self) -> Prediction | None:
+        return self.track.prediction
+
     def _reset_track(self) -> None:
-        """Lines 1-2: empty buffer, no previous grasp."""
-        self.tracker.reset()
-        self.predictor.reset()
-        self.estimator.reset()
-        self.tracks += 1
-        self.target: np.ndarray | None = None     # last selected grasp, base frame
-        self.target_depth = 0.02
-        self.prediction: Prediction | None = None
-        self.track_started_s: float | None = None
-        self.last_seen_s = 0.0
-        self._yaw_ref = 0.0
-        self._coasting = False
-        self._grasp_offset = np.zeros(3)   # tracked grasp minus its object's measured centre
-        self._updates = 0                  # measurements of this track
-        self._innovations: deque[float] = deque(maxlen=3)   # their horizontal prediction errors
+        self.track.reset()
         self._last_check_s = -np.inf
         self.base_T_tcp_pred: np.ndarray | None = None   # where line 18 last aimed
 
@@ -149,7 +137,7 @@ class DynamicGraspController:
     def configure(self, cfg: ControllerConfig) -> None:
         """Swap in validated parameters (the tracker and predictor keep theirs)."""
         self.cfg = cfg
-        self.estimator.cfg = cfg
+        self.track.cfg = self.track.estimator.cfg = cfg
         # Line 18 looks where the fish will be when the fingers have closed.
         self.horizon_s = self.gripper_cfg.closing_time_s + cfg.descend_time_s
 
@@ -177,10 +165,9 @@ class DynamicGraspController:
             if not self.cfg.refine_while_grasping:
                 return
             # Keep refining the grasp target while the fingers close, if the track holds.
-            expected = self.predictor.predict(stamp_s)
-            idx = self._associate(grasps, features, expected)
+            idx, expected = self.track.associate(grasps, features, stamp_s)
             if idx is not None:
-                self._add(grasps, idx, stamp_s, objects, expected)
+                self.track.add(grasps, idx, stamp_s, objects, expected)
                 self._set_grasp_goal(now_s)
             return
         new_track = self.target is None
@@ -189,22 +176,17 @@ class DynamicGraspController:
             if len(grasps) == 0 or not self._observing(stamp_s):
                 return
             idx = int(np.argmax(grasps.scores))          # line 12: best grasp, first frame
-            self.tracker.start(features[idx])
-            # The gripper is symmetric under a half turn: start the track on the yaw nearer the
-            # wrist's, the predictor keeps it continuous from there.
-            self._yaw_ref = tool_yaw(base_T_tcp_now[:3, :3])
-            self.track_started_s = stamp_s
+            self.track.start(features[idx], stamp_s, tool_yaw(base_T_tcp_now[:3, :3]))
             self._enter(State.TRACKING, now_s)
         else:
-            expected = self.predictor.predict(stamp_s)
-            idx = self._associate(grasps, features, expected)  # line 14
+            idx, expected = self.track.associate(grasps, features, stamp_s)   # line 14
             if idx is None:                              # lines 7-9, after a grace period
-                if stamp_s - self.last_seen_s > self.cfg.lost_after_s:
+                if stamp_s - self.track.last_seen_s > self.cfg.lost_after_s:
                     self._go_ready(now_s, "no grasps" if len(grasps) == 0 else "association lost")
                 else:
                     self._coast(now_s)
                 return
-        self._add(grasps, idx, stamp_s, objects, expected)
+        self.track.add(grasps, idx, stamp_s, objects, expected)          # line 16
         if new_track:
             self._emit("track_started", now_s, stamp_s=stamp_s, target_xyz=self.target[:3, 3].tolist())
         if not self._try_trigger(now_s, base_T_tcp_now):
@@ -220,30 +202,19 @@ class DynamicGraspController:
         Also checked between frames (`step`): the TCP reaches the pre-grasp after a frame."""
         self._last_check_s = now_s
         self.base_T_tcp_pred = self._predicted_tcp(now_s + self.horizon_s)
-        if not self._track_settled() or \
+        if not self.track.settled() or \
                 not trigger_reached(self.base_T_tcp_pred, base_T_tcp_now, self.cfg):
             return False
         self._enter(State.GRASPING, now_s)
-        self._emit("attempt_started", now_s, track_started_s=self.track_started_s,
+        self._emit("attempt_started", now_s, track_started_s=self.track.started_s,
                    target_xyz=self.target[:3, 3].tolist(),
                    tcp_goal_xyz=self.base_T_tcp_pred[:3, 3].tolist())
         self._set_grasp_goal(now_s)
         return True
 
-    def _track_settled(self) -> bool:
-        """Enough measurements, and the last ones where the predictor expected them: only then
-        is a prediction a horizon ahead worth descending on (`trigger_min_updates`,
-        `trigger_max_innovation_m`)."""
-        cfg = self.cfg
-        if self._updates < cfg.trigger_min_updates:
-            return False
-        limit = cfg.trigger_max_innovation_m
-        return limit is None or not self._innovations or \
-            sum(self._innovations) / len(self._innovations) <= limit
-
     def _coast(self, now_s: float) -> None:
         """Target briefly unseen: keep following its prediction, never trigger on it."""
-        self._coasting = True
+        self.track.coasting = True
         self._set_pregrasp_goal(self._predicted_tcp(now_s + self.horizon_s))
 
     def _set_pregrasp_goal(self, base_T_tcp_pred: np.ndarray) -> None:
@@ -252,64 +223,10 @@ class DynamicGraspController:
         miss = max(float(np.linalg.norm(goal[:2, 3] - self._tcp_now[:2, 3]))
                    - self.cfg.trigger_xy_distance_m, 0.0)
         goal[2, 3] += min(self.cfg.approach_cone * miss, self.cfg.approach_cone_max_m)
-        self.goal = MotionGoal(goal, self._prediction_twist())
-
-    def _associate(self, grasps, features, expected: Prediction) -> int | None:
-        """The tracker's pick among this frame's grasps. It is shown the tracked grasp where
-        the predictor expects it at the frame's stamp (its object's predicted centre plus the
-        grasp's place on it): after a gap the last sighting is stale."""
-        base_T_expected = self.target.copy()
-        base_T_expected[:3, 3] = expected.position + self._grasp_offset
-        idx = self.tracker.select(grasps, features, base_T_expected)
-        self._observe("associated", grasps=grasps, features=features, expected=base_T_expected, picked=idx)
-        return idx
-
-    def _observe(self, kind: str, **data) -> None:
-        for observer in self.observers:
-            observer(kind, data)
-
-    def _add(self, grasps, idx: int, stamp_s: float, objects: np.ndarray | None,
-             expected: Prediction | None) -> None:
-        """Line 16: buffer the selected grasp (the predictor owns the buffer), measured at its
-        object's centre (`object_centre`); `expected` (None on a track's first frame) is where
-        the predictor had it, for the innovation line 18 checks."""
-        first = self.target is None
-        self.target = grasps.poses()[idx]
-        self.target_depth = float(grasps.depths[idx])
-        self.last_seen_s = stamp_s
-        self._coasting = False
-        yaw = tool_yaw(base_T_tcp_from_grasp(self.target, self.target_depth)[:3, :3])
-        if first:
-            yaw = unwrap_half_turn(yaw, self._yaw_ref)
-        position, speed = self.target[:3, 3], None
-        if self.cfg.object_centre:   # the target stays the grasp picked; its object is measured
-            m = self.estimator.measure(grasps, idx, objects, stamp_s)
-            position, speed = m.centre, m.speed
-            self._grasp_offset = self.target[:3, 3] - position   # the grasp rides on its object
-            yaw = unwrap_half_turn(m.yaw, yaw)
-        if expected is not None:
-            self._innovations.append(float(np.hypot(*(expected.position[:2] - position[:2]))))
-        self._updates += 1
-        self._observe("measured", stamp_s=stamp_s, position=position, yaw=yaw, speed=speed,
-                      track=self.tracks)
-        self.predictor.update(stamp_s, position, yaw, speed)
+        self.goal = MotionGoal(goal, self.track.twist())
 
     def _predicted_tcp(self, at_s: float) -> np.ndarray:
-        self.prediction = pred = self.predictor.predict(at_s)
-        grasp = level_grasp(self.target) if self.cfg.grasp_top_down else self.target.copy()
-        grasp[:3, 3] = pred.position
-        tcp = base_T_tcp_from_grasp(grasp, self.target_depth)
-        # Keep the grasp's tilt (none when levelled), turn it to the predicted yaw, on the half
-        # turn the wrist can reach (a restarted filter may hold either one).
-        tcp_yaw = tool_yaw(tcp[:3, :3])
-        yaw = wrist_yaw_goal(pred.yaw, tool_yaw(self._tcp_now[:3, :3]), self._neutral_yaw,
-                             np.radians(self.cfg.wrist_yaw_limit_deg))
-        tcp[:3, :3] = rot_z(yaw - tcp_yaw) @ tcp[:3, :3]
-        return tcp
-
-    def _prediction_twist(self) -> np.ndarray:
-        p = self.prediction
-        return np.array([*p.velocity, 0.0, 0.0, p.yaw_rate])
+        return self.track.predicted_tcp(at_s, self._tcp_now, self._neutral_yaw)
 
     def _set_grasp_goal(self, now_s: float) -> None:
         # Where the fingers will have closed.
@@ -318,7 +235,7 @@ class DynamicGraspController:
         self._last_check_s = now_s
         tcp = self._predicted_tcp(now_s + lead)
         tcp[:3, 3] += self.cfg.grasp_extra_depth_m * tcp[:3, 2]   # TCP z is the approach
-        self.goal = MotionGoal(tcp, self._prediction_twist())
+        self.goal = MotionGoal(tcp, self.track.twist())
 
     # --- servo-rate step ---------------------------------------------------------------------
 
@@ -332,7 +249,7 @@ class DynamicGraspController:
                 cfg.track_from_ready_m is not None and \
                 np.linalg.norm(base_T_tcp_now[:3, 3] - self.base_T_ready[:3, 3]) < cfg.track_from_ready_m:
             self._ready_since_s = now_s
-        if self.state is State.TRACKING and not self._coasting and due:
+        if self.state is State.TRACKING and not self.track.coasting and due:
             # Between frames the prediction moves on: line 18 again, else the new pre-grasp.
             if not self._try_trigger(now_s, base_T_tcp_now):
                 self._set_pregrasp_goal(self.base_T_tcp_pred)
@@ -348,7 +265,7 @@ class DynamicGraspController:
                     now_s - self._close_started_s >= self.gripper_cfg.closing_time_s + 0.1:
                 self._closing = False
                 self._emit("gripper_closed", now_s, width_m=gripper_width_m,
-                           track_started_s=self.track_started_s,
+                           track_started_s=self.track.started_s,
                            close_started_s=self._close_started_s)
                 self._enter(State.LIFTING, now_s)
                 lift = base_T_tcp_now.copy()

@@ -87,11 +87,11 @@ class _Scorer:
                 self.score.track_lengths.append(e.time_s - self.started_s)
                 self.started_s = None
         self.events.clear()
-        if c.state is not State.TRACKING or c.last_seen_s != stamp:
+        if c.state is not State.TRACKING or c.track.last_seen_s != stamp:
             return
         fid = int(fish_of(c.target[None, :3, 3], fish)[0])
         pose = fish_T_points(c.target[None], np.array([fid]), fish)[0]
-        if c.track_started_s == stamp:   # a new track
+        if c.track.started_s == stamp:   # a new track
             self.started_s, self.start_fish, self.start_pose, self.prev_fish = stamp, fid, pose, fid
         ok = fid >= 0 and fid == self.start_fish and _near(pose, self.start_pose)
         s = self.score

@@ -381,10 +381,10 @@ def test_line_18_waits_for_a_settled_track():
     c = make_ctrl(cfg)
     for k in range(5):
         c.on_perception(result([g], 0.1 * k), 0.1 * k, FAR_TCP)
-    assert c._track_settled()
+    assert c.track.settled()
     jumped = g + [0.0, 0.05, 0.0]                                   # within nearest's reach
     c.on_perception(result([jumped], 0.5), 0.5, base_T_tcp_from_grasp(top_down_grasp(jumped), DEPTH))
-    assert not c._track_settled() and c.state is State.TRACKING
+    assert not c.track.settled() and c.state is State.TRACKING
 
 
 def test_the_cloud_segment_measures_the_object():
