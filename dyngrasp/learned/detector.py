@@ -68,7 +68,7 @@ class LearnedDetector:
             net, self.meta = load_weights(self.cfg.weights)
         else:
             self.meta = {}
-        self.net = net.eval()
+        self.net = net.for_inference()   # a copy: a network handed in by training stays as it is
         self.embedder = embedder
         self.grasp_features = self.net.grasp[-1].in_features
         if embedder is not None and (embedder.shape.seed_features, embedder.shape.grasp_features) \

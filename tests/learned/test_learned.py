@@ -128,6 +128,23 @@ def test_forward_shapes_and_determinism():
     assert np.allclose(frames[:, :, 0], approaches)
 
 
+def test_the_inference_copy_gives_the_same_outputs_and_leaves_the_network_alone():
+    torch.manual_seed(0)
+    net = GeometryNet(NetworkShape()).eval()
+    for m in net.modules():   # batch norms that fold into something other than identity
+        if isinstance(m, torch.nn.BatchNorm2d):
+            m.running_mean.uniform_(-0.5, 0.5)
+            m.running_var.uniform_(0.5, 2.0)
+    fast = net.for_inference()
+    pts = fish_cloud().astype(np.float32)
+    cols = np.full_like(pts, 0.5)
+    with torch.no_grad():
+        a, b = encode(net, VirtualCamera(), pts, cols), encode(fast, VirtualCamera(), pts, cols)
+    assert torch.allclose(a.feats, b.feats, atol=1e-4) and torch.allclose(a.objectness, b.objectness, atol=1e-4)
+    assert not net.channels_last and any(isinstance(m, torch.nn.BatchNorm2d) for m in net.modules())
+    assert not any(isinstance(m, torch.nn.BatchNorm2d) for m in fast.backbone.modules())
+
+
 def test_decode_picks_the_best_angle_and_depth_by_the_stable_score():
     scores = np.zeros((2, 12, 5))
     scores[0, 3, 2] = 0.9            # seed 0: best raw score at angle 3 ...
