@@ -61,7 +61,7 @@ def make_controller(cfg: CellConfig, robot: RobotModel,
     return DynamicGraspController(
         c, cfg.robot.gripper,
         make_tracker(c.tracker, c.nearest_max_jump_m, c.association, c.nearest_rotation_weight_m),
-        make_predictor(c.predictor, c.buffer_size, c.kalman),
+        make_predictor(c.predictor, c.buffer_size, c.kalman, c.imm),
         region, robot.base_T_tcp(robot.q_ready), make_T(top_down_R(0.0), task.drop_xyz),
         task.surface_z, on_event=on_event)
 

@@ -213,6 +213,18 @@ class ServoConfig(_Section):
         return self
 
 
+class IMMConfig(_Section):
+    """The interacting-multiple-model predictor (`predictor: imm`): the Kalman filter's
+    cruise model (its own process noise) beside a manoeuvre model that lets speed and yaw rate
+    change fast, mixed by how well each explained the last measurements. Measurement noise,
+    gating and the extrapolation along the body come from `kalman`."""
+
+    turn_accel_noise: float = Field(1.5, gt=0, description="Manoeuvre model: m/s^2.")
+    turn_yaw_accel_noise: float = Field(8.0, gt=0, description="Manoeuvre model: rad/s^2.")
+    switch_p: float = Field(0.05, gt=0, lt=0.5, description="Chance of a model change per update.")
+    turn_p0: float = Field(0.2, gt=0, lt=1, description="Manoeuvre model's weight at a track's start.")
+
+
 class KalmanConfig(_Section):
     """filterpy Kalman filter on grasp position and yaw."""
 
@@ -264,7 +276,7 @@ class ControllerConfig(_Section):
         "How the target grasp is kept from frame to frame. None: association with learned "
         "perception and its association_weights (it compares their feature vectors), nearest "
         "otherwise."))
-    predictor: Literal["momentum", "kalman"] = "kalman"
+    predictor: Literal["momentum", "kalman", "imm"] = "kalman"
     buffer_size: int = Field(10, ge=2, le=100, description="Selected grasps kept (paper: 10).")
     pregrasp_distance_m: float = Field(0.035, ge=0, le=0.2, description="d_pregrasp (paper: 3.5 cm).")
     approach_cone: float = Field(1.5, ge=0, le=10, description=(
@@ -348,6 +360,7 @@ class ControllerConfig(_Section):
                                               across_noise_m=0.005, speed_noise_mps=0.03), description=(
         "The Kalman predictor's filter (tuned for camera perception; configs/oracle.yaml has "
         "the oracle baseline's)."))
+    imm: IMMConfig = IMMConfig()
 
     @model_validator(mode="before")
     @classmethod
@@ -539,6 +552,10 @@ class DataConfig(_Section):
     objects_per_scene: int = Field(8, ge=1, le=20)
     views_per_scene: int = Field(8, ge=2, le=64, description="Wrist-camera views, in adjacent pairs.")
     in_water_fraction: float = Field(0.25, ge=0, le=1, description="Scenes whose bin holds water.")
+    surface_fraction: float = Field(0.0, ge=0, le=1, description=(
+        "Scenes like the fish tank: water hides the bin floor, objects float with their tops "
+        "out, and the crop keeps only what stands above the surface inside the walls (no "
+        "background in the cloud at all, as in the tank's workspace crop)."))
     label_points: int = Field(256, ge=16, le=20000, description="Labelled surface points per shape.")
     range_m: tuple[PositiveFloat, PositiveFloat] = (0.25, 0.45)
     tilt_max_deg: float = Field(30.0, ge=0, le=60, description="Camera axis off straight down.")

@@ -14,17 +14,19 @@ import numpy as np
 from filterpy.common import Q_discrete_white_noise
 from filterpy.kalman import KalmanFilter
 
-from dyngrasp.config import KalmanConfig
+from dyngrasp.config import IMMConfig, KalmanConfig
 
 
 @dataclass(frozen=True)
 class Prediction:
-    """Predicted grasp position (m), yaw (rad) and their rates, base frame."""
+    """Predicted grasp position (m), yaw (rad) and their rates, base frame; with a filter,
+    the covariance of (x, y, yaw) at the predicted time (m^2, m rad, rad^2)."""
 
     position: np.ndarray
     yaw: float
     velocity: np.ndarray
     yaw_rate: float
+    covariance: np.ndarray | None = None
 
 
 def unwrap_half_turn(yaw: float, reference: float) -> float:
@@ -107,26 +109,11 @@ class KalmanPredictor:
         self.kf, self.stamp_s = kf, stamp_s
 
     def _F(self, dt: float) -> np.ndarray:
-        """State transition over dt seconds (state ordered [p, v(, a)] blocks of 4)."""
-        k = self.order
-        F = np.eye(4 * k)
-        F[:4, 4:8] = dt * np.eye(4)
-        if k == 3:
-            F[:4, 8:12] = 0.5 * dt * dt * np.eye(4)
-            F[4:8, 8:12] = dt * np.eye(4)
-        return F
+        return transition(self.order, dt)
 
     def _Q(self, dt: float) -> np.ndarray:
-        """Process noise over dt seconds, one white-noise block per axis."""
-        k = self.order
         c = self.cfg
-        noise = np.array([c.accel_noise, c.accel_noise, c.z_accel_noise, c.yaw_accel_noise]) ** 2
-        Q = np.zeros((4 * k, 4 * k))
-        for axis in range(4):
-            q = Q_discrete_white_noise(dim=k, dt=max(dt, 1e-6), var=noise[axis])
-            idx = [axis + 4 * j for j in range(k)]
-            Q[np.ix_(idx, idx)] = q
-        return Q
+        return process_noise(self.order, dt, c.accel_noise, c.z_accel_noise, c.yaw_accel_noise)
 
     def update(self, stamp_s: float, position: np.ndarray, yaw: float,
                speed: tuple[float, np.ndarray] | None = None) -> bool:
@@ -170,23 +157,60 @@ class KalmanPredictor:
         kf.update(np.array([speed_mps]), R=R, H=H)
 
     def _R(self, yaw: float) -> np.ndarray:
-        """Measurement noise for a measurement at `yaw`: with across_noise_m, the horizontal
-        block is diag(along, across)^2 turned to the measured axis."""
-        c = self.cfg
-        R = np.diag(np.array([c.position_noise_m] * 3 + [c.yaw_noise_rad]) ** 2)
-        if c.across_noise_m is not None:
-            u = np.array([np.cos(yaw), np.sin(yaw)])
-            n = np.array([-u[1], u[0]])
-            R[:2, :2] = c.position_noise_m ** 2 * np.outer(u, u) + c.across_noise_m ** 2 * np.outer(n, n)
-        return R
+        return measurement_noise(self.cfg, yaw)
 
     def predict(self, at_s: float) -> Prediction:
         kf = self.kf
         dt = at_s - self.stamp_s
-        x = self._F(dt) @ kf.x
-        if self.cfg.motion == "free":
-            return Prediction(x[:3].copy(), float(x[3]), x[4:7].copy(), float(x[7]))
-        return along_axis(kf.x[:3], float(kf.x[3]), kf.x[4:7], float(kf.x[7]), dt, x[2], x[6])
+        F = self._F(dt)
+        cov = (F @ kf.P @ F.T + self._Q(dt))[np.ix_(XY_YAW, XY_YAW)]
+        return extrapolate(self.cfg.motion, kf.x, F, dt, cov)
+
+
+XY_YAW = [0, 1, 3]   # the state's x, y and yaw
+
+
+def transition(order: int, dt: float) -> np.ndarray:
+    """State transition over dt seconds (state ordered [p, v(, a)] blocks of 4: x, y, z, yaw)."""
+    F = np.eye(4 * order)
+    F[:4, 4:8] = dt * np.eye(4)
+    if order == 3:
+        F[:4, 8:12] = 0.5 * dt * dt * np.eye(4)
+        F[4:8, 8:12] = dt * np.eye(4)
+    return F
+
+
+def process_noise(order: int, dt: float, accel: float, z_accel: float, yaw_accel: float) -> np.ndarray:
+    """Process noise over dt seconds, one white-noise block per axis."""
+    noise = np.array([accel, accel, z_accel, yaw_accel]) ** 2
+    Q = np.zeros((4 * order, 4 * order))
+    for axis in range(4):
+        q = Q_discrete_white_noise(dim=order, dt=max(dt, 1e-6), var=noise[axis])
+        idx = [axis + 4 * j for j in range(order)]
+        Q[np.ix_(idx, idx)] = q
+    return Q
+
+
+def measurement_noise(cfg: KalmanConfig, yaw: float) -> np.ndarray:
+    """Noise of a (x, y, z, yaw) measurement at `yaw`: with across_noise_m, the horizontal
+    block is diag(along, across)^2 turned to the measured axis."""
+    R = np.diag(np.array([cfg.position_noise_m] * 3 + [cfg.yaw_noise_rad]) ** 2)
+    if cfg.across_noise_m is not None:
+        u = np.array([np.cos(yaw), np.sin(yaw)])
+        n = np.array([-u[1], u[0]])
+        R[:2, :2] = cfg.position_noise_m ** 2 * np.outer(u, u) + cfg.across_noise_m ** 2 * np.outer(n, n)
+    return R
+
+
+def extrapolate(motion: str, x: np.ndarray, F: np.ndarray, dt: float,
+                covariance: np.ndarray | None = None) -> Prediction:
+    """A filter state [p, v, ...] dt ahead: as the linear model has it (free), or along the
+    body on the arc its yaw rate turns (along_axis)."""
+    ahead = F @ x
+    if motion == "free":
+        return Prediction(ahead[:3].copy(), float(ahead[3]), ahead[4:7].copy(), float(ahead[7]), covariance)
+    pred = along_axis(x[:3], float(x[3]), x[4:7], float(x[7]), dt, ahead[2], ahead[6])
+    return Prediction(pred.position, pred.yaw, pred.velocity, pred.yaw_rate, covariance)
 
 
 def along_axis(p: np.ndarray, yaw: float, v: np.ndarray, yaw_rate: float, dt: float,
@@ -205,9 +229,14 @@ def along_axis(p: np.ndarray, yaw: float, v: np.ndarray, yaw_rate: float, dt: fl
     return Prediction(np.array([*(p[:2] + moved), z]), yaw_t, velocity, yaw_rate)
 
 
-def make_predictor(name: str, buffer_size: int, kalman: KalmanConfig) -> Predictor:
+def make_predictor(name: str, buffer_size: int, kalman: KalmanConfig,
+                   imm: IMMConfig | None = None) -> Predictor:
     if name == "momentum":
         return MomentumPredictor(buffer_size)
     if name == "kalman":
         return KalmanPredictor(kalman)
-    raise ValueError(f"unknown predictor {name!r} (choose momentum or kalman)")
+    if name == "imm":
+        from dyngrasp.control.imm import IMMPredictor
+
+        return IMMPredictor(kalman, imm or IMMConfig())
+    raise ValueError(f"unknown predictor {name!r} (choose momentum, kalman or imm)")

@@ -189,3 +189,76 @@ def test_a_measured_speed_moves_a_filter_its_positions_cannot():
     pred.update(1.2, np.array([0.5, 0.0, -0.2]), 0.0, (3.0, x))    # a tip merged with a neighbour's
     assert pred.rejected_speeds == 1
     assert pred.predict(1.2).velocity[0] == pytest.approx(before, abs=0.01)
+
+
+# --- the IMM predictor on hand-made tracks (15 Hz, 5 mm noise, a body swimming along its yaw) ---
+
+IMM_DT = 1 / 15
+FISH_KALMAN = KalmanConfig(position_noise_m=0.01, accel_noise=0.3, yaw_noise_rad=0.1,
+                           yaw_accel_noise=0.5, motion="along_axis")
+
+
+def swim(turn_rate, n: int, seed: int = 0, speed: float = 0.15):
+    """(t, p, yaw) of a body swimming at `speed` along its yaw, turning at turn_rate(t) rad/s."""
+    rng = np.random.default_rng(seed)
+    p, yaw, out = np.array([0.4, 0.0, -0.2]), 0.0, []
+    for k in range(n):
+        t = k * IMM_DT
+        yaw += turn_rate(t) * IMM_DT
+        p = p + speed * IMM_DT * np.array([np.cos(yaw), np.sin(yaw), 0.0])
+        out.append((t, p + rng.normal(0, 0.005, 3) * [1, 1, 0.2], yaw + rng.normal(0, 0.05), p.copy(), yaw))
+    return out
+
+
+def imm():
+    return make_predictor("imm", 10, FISH_KALMAN)
+
+
+def test_imm_weights_the_manoeuvre_model_as_a_turn_begins_and_the_cruise_model_on_a_straight_run():
+    """A turn that starts at t = 1 s: the manoeuvre model takes over within half a second,
+    then hands back once the new yaw rate is in the state; a straight run stays on cruise."""
+    peaks = {}
+    for name, rate in (("straight", lambda t: 0.0), ("turn", lambda t: 0.0 if t < 1.0 else 2.0)):
+        pred, after = imm(), []
+        for t, p, y, *_ in swim(rate, 40):
+            pred.update(t, p, y)
+            if t >= 1.0:
+                after.append(pred.weights[1])
+        peaks[name] = max(after[:8])
+        assert pred.weights[0] > 0.6                          # cruise again, at the end
+    assert peaks["straight"] < 0.3 < 0.7 < peaks["turn"]
+
+
+@pytest.mark.parametrize("turn", ["constant", "after_a_straight_run"])
+def test_imm_predicts_a_turning_body_better_than_constant_velocity(turn):
+    """0.4 s ahead (the catch's horizon), mean error over seeds and the frames after the turn
+    has begun: below the single cruise-model Kalman filter's."""
+    rate = (lambda t: 1.5) if turn == "constant" else (lambda t: 0.0 if t < 1.0 else 2.0)
+    errors = {"imm": [], "kalman": []}
+    for seed in range(6):
+        track = swim(rate, 40, seed)
+        preds = {"imm": imm(), "kalman": make_predictor("kalman", 10, FISH_KALMAN)}
+        for k, (t, p, y, *_) in enumerate(track):
+            for name, pred in preds.items():
+                pred.update(t, p, y)
+                if k + 6 < len(track) and t >= 1.2:
+                    errors[name].append(np.linalg.norm(pred.predict(track[k + 6][0]).position[:2]
+                                                       - track[k + 6][3][:2]))
+    assert np.mean(errors["imm"]) < (0.98 if turn == "constant" else 0.6) * np.mean(errors["kalman"])
+
+
+def test_imm_holds_a_straight_run_as_well_as_constant_velocity_and_gives_a_covariance():
+    errors = {"imm": [], "kalman": []}
+    for seed in range(4):
+        track = swim(lambda t: 0.0, 40, seed)
+        preds = {"imm": imm(), "kalman": make_predictor("kalman", 10, FISH_KALMAN)}
+        for k, (t, p, y, *_) in enumerate(track):
+            for name, pred in preds.items():
+                pred.update(t, p, y)
+                if k + 6 < len(track) and k >= 10:
+                    errors[name].append(np.linalg.norm(pred.predict(track[k + 6][0]).position[:2]
+                                                       - track[k + 6][3][:2]))
+    assert np.mean(errors["imm"]) < 1.3 * np.mean(errors["kalman"])
+    out = preds["imm"].predict(track[-1][0] + 0.4)
+    assert out.covariance.shape == (3, 3) and np.all(np.linalg.eigvalsh(out.covariance) > 0)
+    assert out.covariance[0, 0] > preds["imm"].predict(track[-1][0]).covariance[0, 0]   # grows ahead
