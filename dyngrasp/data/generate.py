@@ -14,8 +14,10 @@ Layout of the output folder (all numpy .npz, float16/uint8 where the precision a
 
 Objects come from `training_objects` (never the held-out stream) and, with `mesh_objects`,
 from pybullet's random_urdfs training folders (000-599; evaluation uses 600-699). Each scene
-draws its own look (object, bin and table colours, light; `eval/appearance.py`) unless the
-config asks for the fixed palette. Views come in adjacent pairs (the second a small step from
+draws its own look (object, bin and table colours, light; `data/appearance.py`) unless the
+config asks for the fixed palette. With `surface_fraction`, some scenes are the fish tank's
+case: deep water, objects floating with their tops out, and a cloud of only what stands above
+the surface (a cloud with no background in it). Views come in adjacent pairs (the second a small step from
 the first) for the temporal association module.
 """
 
@@ -31,17 +33,20 @@ from scipy.spatial.transform import Rotation
 from tqdm import tqdm
 
 from dyngrasp.config import CellConfig, DataConfig, LabelConfig
-from dyngrasp.eval.bin_world import HAND_T_TCP, BinWorld, environment_points
+from dyngrasp.eval.bin_world import BIN_SIZE_XY, HAND_T_TCP, BinWorld, environment_points
 from dyngrasp.eval.grasps import BinPerception
 from dyngrasp.data.appearance import Appearance
 from dyngrasp.eval.objects import random_urdf_objects, training_objects
 from dyngrasp.geometry import make_T
 from dyngrasp.labels.object_labels import ObjectLabeler, ObjectLabels, cache_dir
 from dyngrasp.labels.scene_labels import SceneLabeler, SceneObject
+from dyngrasp.perception.cloud import (PointCloud, cloud_from_rgbd, crop, outside_boxes,
+                                       voxel_downsample)
 
 DATA_VERSION = 1
 OBJECT_RADIUS_M = 0.008   # an observed point this near an object's surface belongs to it
 OBSTACLE_SPACING_M = 0.005
+SURFACE_MIN_POINTS = 30   # a surface view with fewer voxels shows nothing (the tank's threshold)
 
 
 def default_data_dir() -> Path:
@@ -74,6 +79,20 @@ def nudge(world_T_cam: np.ndarray, rng: np.random.Generator, step_m: float) -> n
     return make_T(turn @ world_T_cam[:3, :3], world_T_cam[:3, 3] + step_m * d / np.linalg.norm(d))
 
 
+def surface_cloud(cfg: CellConfig, frame, water_m: float, tcp_T_cam: np.ndarray) -> PointCloud:
+    """A surface scene's cloud as the tank's perception makes it: what stands above the water
+    inside the walls less the hand's own fingers, voxelised, no sparse-outlier pass and no
+    calibrated walls."""
+    cam = cfg.robot.camera
+    cloud = cloud_from_rgbd(frame.rgb, frame.depth, frame.K, cam.min_range_m, cam.max_range_m,
+                            cfg.perception.max_pixels)
+    sx, sy = BIN_SIZE_XY
+    inner = (-sx / 2 + 0.01, sx / 2 - 0.01, -sy / 2 + 0.01, sy / 2 - 0.01, water_m - 0.01, 0.20)
+    cloud = crop(cloud, inner, frame.base_T_cam)
+    cloud = cloud.select(outside_boxes(cloud.points, tcp_T_cam, cfg.perception.self_filter_tcp))
+    return voxel_downsample(cloud, cfg.perception.voxel_m)
+
+
 class SceneGenerator:
     """Builds one scene file at a time from a labelled object pool."""
 
@@ -100,8 +119,10 @@ class SceneGenerator:
         rng = np.random.default_rng([d.seed, s])
         ids = rng.choice(len(self.pool), size=min(d.objects_per_scene, len(self.pool)), replace=False)
         in_water = bool(rng.uniform() < d.in_water_fraction)
+        # Drawn only when asked for, so recipes without surface scenes keep their scenes.
+        surface = bool(d.surface_fraction > 0 and rng.uniform() < d.surface_fraction)
         look = Appearance.make(d.appearance, len(ids), [d.seed, s])
-        world = BinWorld(self.cfg, [self.pool[i] for i in ids], rng, in_water, look)
+        world = BinWorld(self.cfg, [self.pool[i] for i in ids], rng, in_water, look, surface)
         try:
             world.teleport_hand(make_T(np.diag([-1.0, 1.0, -1.0]), (0.0, 0.0, 0.6)))
             world.step(2.0)
@@ -115,12 +136,13 @@ class SceneGenerator:
                 placed, labs, self.environment)
             arrays: dict[str, np.ndarray] = {
                 "version": np.array(DATA_VERSION), "pool_ids": ids[inside].astype(np.int16),
-                "world_T_obj": poses[inside].astype(np.float32), "in_water": np.array(in_water),
+                "world_T_obj": poses[inside].astype(np.float32), "in_water": np.array(world.in_water),
+                "surface": np.array(surface),
                 "object_rgb": np.array(look.objects, np.float32)[inside]}
             for j, (lab, sl) in enumerate(zip(labs, scene_labs)):
                 blocked = (lab.scores > 0) & (sl.scores == 0)
                 arrays[f"blocked{j}"] = np.packbits(blocked.reshape(len(lab.points), -1), axis=1)
-            frames = self._views(world, placed, scene_labs, rng)
+            frames = self._views(world, placed, scene_labs, rng, surface)
             arrays.update(frames)
         finally:
             world.close()
@@ -129,7 +151,8 @@ class SceneGenerator:
         np.savez_compressed(path, **arrays)
         return path
 
-    def _views(self, world: BinWorld, placed, scene_labs, rng) -> dict[str, np.ndarray]:
+    def _views(self, world: BinWorld, placed, scene_labs, rng, surface: bool = False
+               ) -> dict[str, np.ndarray]:
         d = self.data
         tcp_T_cam = np.linalg.inv(HAND_T_TCP) @ world.hand_T_cam
         models = np.concatenate([p.model for p in placed]) if placed else np.zeros((1, 3))
@@ -146,10 +169,16 @@ class SceneGenerator:
         for world_T_cam in cams:
             world.teleport_hand(world_T_cam @ np.linalg.inv(tcp_T_cam))
             frame = world.camera.capture(int(world.data.time * 1e9))
-            pts, cols, region = self.perception.prepare(frame)
-            if not region.any():
-                continue
-            cloud, region = self.perception.detector.prepare(pts, cols, None, region)
+            if surface:
+                cloud = surface_cloud(self.cfg, frame, world.water_m, tcp_T_cam)
+                region = np.ones(len(cloud), bool)
+                if len(cloud) < SURFACE_MIN_POINTS:
+                    continue
+            else:
+                pts, cols, region = self.perception.prepare(frame)
+                if not region.any():
+                    continue
+                cloud, region = self.perception.detector.prepare(pts, cols, None, region)
             cam_T_world = np.linalg.inv(frame.base_T_cam)
             pw = cloud.points.astype(np.float64) @ frame.base_T_cam[:3, :3].T + frame.base_T_cam[:3, 3]
             dist, near = model_tree.query(pw, distance_upper_bound=OBJECT_RADIUS_M)
@@ -188,7 +217,10 @@ def _same_config(out: Path, data: DataConfig) -> bool:
     if not started.exists():
         return False
     old = json.loads(started.read_text())
-    return {k: v for k, v in old.items() if k != "scenes"} == _resume_key(data)
+    # A field added since the folder was started counts as its default there.
+    defaults = DataConfig.model_construct().model_dump(mode="json")
+    key = _resume_key(data)
+    return {k: old.get(k, defaults[k]) for k in key} == key
 
 
 def generate(cfg: CellConfig, data: DataConfig, out: Path, progress: bool = True) -> dict:

@@ -27,6 +27,8 @@ BIN_SIZE_XY = (0.30, 0.24)
 BIN_WALL_HEIGHT = 0.08
 FAR_AWAY = np.array([5.0, 0.0, -2.0])   # where picked objects go
 WATER_LEVEL_M = 0.06                     # with in_water: the bin holds water this deep
+SURFACE_WATER_M = 0.075                  # with surface: deep enough to hide the floor
+SURFACE_TOP_M = (0.005, 0.025)           # with surface: how far each object's top stands out
 # In water, every other object is neutrally buoyant (suspended, like the robot fish) and the
 # rest sink slowly to the floor; gravcomp is the fraction of gravity buoyancy cancels.
 IN_WATER_GRAVCOMP = (1.0, 0.85)
@@ -81,10 +83,12 @@ def environment_points(spacing_m: float = 0.005) -> np.ndarray:
 
 
 def build_bin_xml(cfg: CellConfig, objects: list[EvalObject], drops: list[np.ndarray],
-                  in_water: bool = False, look: Appearance | None = None) -> str:
+                  in_water: bool = False, look: Appearance | None = None,
+                  water_m: float = WATER_LEVEL_M, buoyant: tuple[float, ...] = IN_WATER_GRAVCOMP) -> str:
     """MJCF of the bin, the objects dropped from `drops` (4x4 world poses) and the hand; with
-    in_water the bin holds water (fluid drag, buoyancy, the camera's underwater dropout).
-    `look` colours objects, bin and table (default: the fixed palette)."""
+    in_water the bin holds water_m of water (fluid drag, the camera's underwater dropout) and
+    object i's buoyancy cancels buoyant[i % len(buoyant)] of its weight. `look` colours
+    objects, bin and table (default: the fixed palette)."""
     look = look or Appearance.palette(len(objects))
     if len(look.objects) != len(objects):
         raise ValueError(f"appearance has {len(look.objects)} object colours for {len(objects)} objects")
@@ -97,7 +101,7 @@ def build_bin_xml(cfg: CellConfig, objects: list[EvalObject], drops: list[np.nda
             geoms.append(f'<geom name="obj{i}_p{j}" type="mesh" mesh="obj{i}_p{j}" density="400" '
                          f'rgba="{rgba(look.objects[i])}" condim="4" friction="1 0.02 0.001"/>')
         q, p = _quat(pose[:3, :3]), pose[:3, 3]
-        buoyancy = f' gravcomp="{IN_WATER_GRAVCOMP[i % 2]}"' if in_water else ""
+        buoyancy = f' gravcomp="{buoyant[i % len(buoyant)]}"' if in_water else ""
         bodies.append(f'<body name="obj{i}" pos="{p[0]:.4f} {p[1]:.4f} {p[2]:.4f}" '
                       f'quat="{q[0]:.6f} {q[1]:.6f} {q[2]:.6f} {q[3]:.6f}"{buoyancy}>'
                       f'<freejoint name="obj{i}"/>' + "".join(geoms) + "</body>")
@@ -106,8 +110,8 @@ def build_bin_xml(cfg: CellConfig, objects: list[EvalObject], drops: list[np.nda
     fluid = f'density="{tank.fluid_density}" viscosity="{tank.fluid_viscosity}"' if in_water else ""
     sx, sy = BIN_SIZE_XY
     light = f"{0.7 * look.light:.3f}"
-    water = (f'<geom name="water" type="box" pos="0 0 {WATER_LEVEL_M / 2}" size="{sx / 2} {sy / 2} '
-             f'{WATER_LEVEL_M / 2}" rgba="0.2 0.5 0.9 0.25" contype="0" conaffinity="0" '
+    water = (f'<geom name="water" type="box" pos="0 0 {water_m / 2}" size="{sx / 2} {sy / 2} '
+             f'{water_m / 2}" rgba="0.2 0.5 0.9 0.25" contype="0" conaffinity="0" '
              f'group="{WATER_GROUP}"/>') if in_water else ""
     return f"""
 <mujoco model="dyngrasp_bin">
@@ -143,17 +147,30 @@ class BinWorld:
     """Physics of one bin scene with the floating hand; time advances only in `step`."""
 
     def __init__(self, cfg: CellConfig, objects: list[EvalObject], rng: np.random.Generator,
-                 in_water: bool = False, look: Appearance | None = None):
+                 in_water: bool = False, look: Appearance | None = None, surface: bool = False):
+        """surface: the fish tank's case: water deep enough to hide the floor, every object
+        neutrally buoyant with its top just above the surface (the camera sees only what
+        stands out of the water)."""
+        in_water = in_water or surface
         self.cfg, self.objects, self.rng, self.in_water = cfg, objects, rng, in_water
+        self.water_m = SURFACE_WATER_M if surface else WATER_LEVEL_M
         drops = []
         sx, sy = BIN_SIZE_XY
         for i in range(len(objects)):
             R = Rotation.random(random_state=int(rng.integers(2**31))).as_matrix()
             xy = rng.uniform([-sx / 2 + 0.05, -sy / 2 + 0.05], [sx / 2 - 0.05, sy / 2 - 0.05])
-            # In water the suspended ones stay where they are put: put them in the water.
-            z = rng.uniform(0.02, WATER_LEVEL_M - 0.015) if in_water else 0.06 + 0.06 * i
+            if surface:
+                z_rel = np.asarray(objects[i].mesh.vertices) @ R[2]
+                z = self.water_m + rng.uniform(*SURFACE_TOP_M) - z_rel.max()
+                z = max(z, 0.005 - z_rel.min())   # a tall one stands on the floor, out further
+            elif in_water:   # the suspended ones stay where they are put: put them in the water
+                z = rng.uniform(0.02, WATER_LEVEL_M - 0.015)
+            else:
+                z = 0.06 + 0.06 * i
             drops.append(make_T(R, (xy[0], xy[1], z)))
-        self.model = mujoco.MjModel.from_xml_string(build_bin_xml(cfg, objects, drops, in_water, look))
+        buoyant = (1.0,) if surface else IN_WATER_GRAVCOMP
+        self.model = mujoco.MjModel.from_xml_string(
+            build_bin_xml(cfg, objects, drops, in_water, look, self.water_m, buoyant))
         self.data = mujoco.MjData(self.model)
         m = self.model
         self._hand_mocap = m.body_mocapid[m.body("hand_target").id]
@@ -168,7 +185,7 @@ class BinWorld:
         self.removed = [False] * len(objects)
         self.set_fingers(cfg.robot.gripper.max_width_m)
         self.camera = WristCamera(m, self.data, cfg.robot.camera, cfg.robot.camera_noise,
-                                  water_z=WATER_LEVEL_M if in_water else -10.0, rng=rng)
+                                  water_z=self.water_m if in_water else -10.0, rng=rng)
         mujoco.mj_forward(m, self.data)
         self.hand_T_cam = np.linalg.inv(self.world_T_hand()) @ self.camera.world_T_cam()
 
@@ -279,7 +296,7 @@ class BinWorld:
             reach = float(np.linalg.norm(self.objects[i].mesh.vertices, axis=1).max())
             room = np.maximum(half - wall_gap_m - reach, 0.0)
             xy = self.rng.uniform(-room, room)
-            z = self.rng.uniform(0.02, WATER_LEVEL_M - 0.015) if self.in_water \
+            z = self.rng.uniform(0.02, self.water_m - 0.015) if self.in_water \
                 else 0.03 + reach + 0.05 * k
             self.place(i, make_T(R, (xy[0], xy[1], z)))
         self.step(1.0)

@@ -150,3 +150,24 @@ def test_in_water_some_objects_stay_suspended_and_the_rest_sink():
     assert abs(world.object_pose(0)[2, 3] - 0.04) < 0.005      # neutrally buoyant
     assert world.object_pose(1)[2, 3] < 0.025                   # sinks toward the floor
     world.close()
+
+
+def test_surface_scenes_float_every_object_with_its_top_out_and_see_nothing_else():
+    """The fish tank's case in the training data: the cloud holds only what stands out of
+    deep water, and nearly all of it is the objects."""
+    from dyngrasp.data.generate import surface_cloud
+    from dyngrasp.eval.bin_world import HAND_T_TCP
+
+    boxes = [EvalObject(f"box{i}", trimesh.creation.box((0.05, 0.03, 0.02))) for i in range(3)]
+    world = BinWorld(CellConfig(), boxes, np.random.default_rng(0), surface=True)
+    world.teleport_hand(make_T(DOWN_R, (0, 0, 0.45)))
+    world.step(1.0)
+    for i in range(3):
+        z = np.asarray(boxes[i].mesh.vertices) @ world.object_pose(i)[:3, :3].T + world.object_pose(i)[:3, 3]
+        assert z[:, 2].max() > world.water_m > z[:, 2].min()      # afloat, top out
+    frame = world.camera.capture(0)
+    tcp_T_cam = np.linalg.inv(HAND_T_TCP) @ world.hand_T_cam
+    cloud = surface_cloud(CellConfig(), frame, world.water_m, tcp_T_cam)
+    pw = cloud.points @ frame.base_T_cam[:3, :3].T + frame.base_T_cam[:3, 3]
+    assert len(cloud) >= 30 and pw[:, 2].min() >= world.water_m - 0.011   # no floor, no walls
+    world.close()
