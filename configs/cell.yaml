@@ -4,7 +4,7 @@ name: rizon4
 robot:
   gripper:
     force_n: 20.0          # closing force limit (N)
-    closing_time_s: 0.3    # open -> closed (s); the controller's prediction horizon includes it
+    speed_m_s: 0.15        # how fast the opening closes (m/s; 2F-85: 0.02-0.15); the controller's horizon counts the travel
   camera:
     width_px: 320
     height_px: 240

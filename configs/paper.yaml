@@ -3,6 +3,7 @@
 # paper's loop on the same cell, seeds and perception as the defaults (docs/history.md has
 # what each departure measured).
 controller:
+  strategy: paper                # line 18's thresholds alone, the jaws closing from full opening
   predictor: momentum            # the paper's 10-frame buffer
   approach_cone: 0.0             # the pre-grasp right above the prediction
   grasp_top_down: false          # the detected tilt, not levelled

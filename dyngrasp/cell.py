@@ -96,11 +96,8 @@ class Cell:
         than one when robot states were skipped); `hold` keeps the arm where it is."""
         ctrl = self.controller
         out = ctrl.step(now_s, self.robot.base_T_tcp(q), gripper_width_m)
-        goal, action = out.goal, out.gripper_action
-        if action == "close":
-            self.gripper_width_m = 0.0
-        elif action == "open":
-            self.gripper_width_m = self.cfg.robot.gripper.max_width_m
+        goal = out.goal
+        self.gripper_width_m = out.gripper_width_m
         if hold:
             self.servo.hold()
         else:

@@ -183,7 +183,7 @@ def _eval_catch(args: argparse.Namespace) -> int:
         cfg = with_overrides(load_config(args.config), count=args.fish,
                              speed_scale=args.speed_scale, friction=args.friction,
                              perception=args.perception, tracker=args.tracker,
-                             predictor=args.predictor)
+                             predictor=args.predictor, strategy=args.strategy)
         out = Path(args.out) if args.out else None
         result = catch.run_catch(cfg, args.episodes, args.seed, args.time_limit, out,
                                  Path(args.report) if args.report else None,
@@ -201,7 +201,8 @@ def _cell(args: argparse.Namespace):
                           count=getattr(args, "fish", None),
                           perception=getattr(args, "perception", None),
                           tracker=getattr(args, "tracker", None),
-                          predictor=getattr(args, "predictor", None))
+                          predictor=getattr(args, "predictor", None),
+                          strategy=getattr(args, "strategy", None))
 
 
 def _demo(args: argparse.Namespace) -> int:
@@ -449,7 +450,9 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--friction", type=float, default=None)
     c.add_argument("--perception", choices=["oracle", "analytic", "learned"], default=None)
     c.add_argument("--tracker", choices=["nearest", "association"], default=None)
-    c.add_argument("--predictor", choices=["momentum", "kalman"], default=None)
+    c.add_argument("--predictor", choices=["momentum", "kalman", "imm"], default=None)
+    c.add_argument("--strategy", choices=["paper", "intercept"], default=None, help=(
+        "the moment of the catch (controller.strategy); paper also lays configs/paper.yaml"))
     c.add_argument("--time-limit", type=float, default=180.0, help="simulated seconds per episode")
     c.add_argument("--out", default="runs/catch", help="where each episode's config is saved")
     c.add_argument("--replay", help="rerun one saved episode config")
@@ -528,7 +531,8 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--time-limit", type=float, default=60.0, help="simulated seconds per episode")
     demo.add_argument("--perception", choices=["oracle", "analytic", "learned"], default=None)
     demo.add_argument("--tracker", choices=["nearest", "association"], default=None)
-    demo.add_argument("--predictor", choices=["momentum", "kalman"], default=None)
+    demo.add_argument("--predictor", choices=["momentum", "kalman", "imm"], default=None)
+    demo.add_argument("--strategy", choices=["paper", "intercept"], default=None)
     demo.add_argument("--no-realtime", action="store_true", help="run the sim as fast as it can")
     demo.add_argument("--out", default="runs/demo", help="where the cell config and report go")
     demo.add_argument("--json", action="store_true", help="print one JSON object last")

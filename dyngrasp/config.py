@@ -37,7 +37,16 @@ class GripperConfig(_Section):
 
     max_width_m: float = Field(0.085, gt=0, le=0.085, description="Full stroke (m).")
     force_n: float = Field(20.0, gt=0, le=235, description="Closing force limit per finger (N).")
-    closing_time_s: float = Field(0.3, gt=0, le=2.0, description="Open-to-closed time (s).")
+    speed_m_s: float = Field(0.15, ge=0.02, le=0.15, description=(
+        "Closing speed of the opening (m/s): the 2F-85 moves 20-150 mm/s, so a full stroke "
+        "takes 0.57 s at its fastest."))
+
+    pad_length_m: float = Field(0.022, gt=0, le=0.1, description=(
+        "The pads' length along the jaw, across the closing axis (m)."))
+
+    def travel_time_s(self, from_m: float, to_m: float) -> float:
+        """Seconds for the opening to go from from_m to to_m (m) at speed_m_s."""
+        return abs(float(from_m) - float(to_m)) / self.speed_m_s
 
 
 class CameraConfig(_Section):
@@ -322,6 +331,27 @@ class ControllerConfig(_Section):
         "longer takes that): a camera frame period (33 ms) plus the learned perception's median "
         "on two cores (22 ms) and the transport. The paper's perception on a GPU: 0.1."))
     descend_time_s: float = Field(0.1, ge=0, le=1, description="Pre-grasp -> grasp, part of the horizon.")
+    strategy: Literal["paper", "intercept"] = Field("paper", description=(
+        "The moment of the catch. paper: line 18 fires on its thresholds and the jaws close "
+        "from full opening. intercept: while servoing the jaws open only to the tracked "
+        "grasp's width plus preshape_margin_m; line 18 also needs the chance that the jaws "
+        "capture the target where it is predicted at contact (`control/capture.py`) to be at "
+        "least capture_fire_p, and the descent retreats to the pre-grasp without closing (an "
+        "aborted attempt) when a new frame drops it below capture_abort_p."))
+    preshape_margin_m: float = Field(0.03, ge=0, le=0.085, description=(
+        "intercept: the opening beyond the tracked grasp's width while servoing (m)."))
+    capture_fire_p: float = Field(0.5, ge=0, le=1, description="intercept: line 18 needs this capture chance.")
+    capture_abort_p: float = Field(0.2, ge=0, le=1, description="intercept: below it the descent retreats.")
+    capture_sigma_along_m: float = Field(0.015, ge=0, le=0.2, description=(
+        "intercept: the spread (1 sigma) of the predicted centre at contact along the body (m), "
+        "as measured (`eval catch`: trigger_error.at_contact, p50 / 0.674). Measured, not the "
+        "filter's covariance: its process noise is set for a quick response, not a true spread."))
+    capture_sigma_across_m: float = Field(0.008, ge=0, le=0.2, description="intercept: the same across the body (m).")
+    capture_sigma_yaw_deg: float = Field(15.0, ge=0, le=90, description="intercept: the same for yaw (deg).")
+    capture_middle_fraction: float = Field(0.5, ge=0, le=1, description=(
+        "intercept: the pads must close on this middle fraction of the body (not its tail)."))
+    body_length_m: float = Field(0.10, gt=0, le=1, description=(
+        "intercept: a target's length until its cloud segment has shown both its ends (m)."))
     close_distance_m: float = Field(0.01, gt=0, le=0.1, description=(
         "Close once the TCP is this near the grasp: fingers closing on the way down land on "
         "the fish's back and push it away."))

@@ -16,6 +16,8 @@ from dyngrasp.config import CellConfig, parse_config
 from dyngrasp.paths import REPO_ROOT
 
 PERCEPTION_PRESETS = {"oracle": "configs/oracle.yaml"}
+# `--strategy paper` is Algorithm 1 as printed: the paper's preset, not just its catch moment.
+STRATEGY_PRESETS = {"paper": "configs/paper.yaml"}
 
 
 def merged(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
@@ -28,15 +30,21 @@ def merged(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
 
 def perception_preset(perception: str) -> dict[str, Any]:
     """The preset laid over a config when `perception` is chosen ({} when it has none)."""
-    path = PERCEPTION_PRESETS.get(perception)
+    return _preset(PERCEPTION_PRESETS.get(perception))
+
+
+def _preset(path: str | None) -> dict[str, Any]:
     return {} if path is None else yaml.safe_load((REPO_ROOT / path).read_text()) or {}
 
 
 def with_overrides(cfg: CellConfig, **kw) -> CellConfig:
     """A copy of cfg with the harness flags applied (count, speed_scale, friction, perception,
-    tracker, predictor, endpoint), validated like a file. A perception given here brings its
-    preset (PERCEPTION_PRESETS) and, without a tracker, that perception's default tracker."""
+    tracker, predictor, strategy, endpoint), validated like a file. A perception or strategy
+    given here brings its preset (PERCEPTION_PRESETS, STRATEGY_PRESETS) and, without a
+    tracker, that perception's default tracker."""
     d = cfg.model_dump()
+    if kw.get("strategy") is not None:
+        d = merged(d, _preset(STRATEGY_PRESETS.get(kw["strategy"])))
     if kw.get("perception") is not None:
         d = merged(d, perception_preset(kw["perception"]))
     fish, ctrl = d["sim"]["fish"], d["controller"]
@@ -45,7 +53,7 @@ def with_overrides(cfg: CellConfig, **kw) -> CellConfig:
             fish[key] = kw[key]
     if kw.get("perception") is not None and kw.get("tracker") is None:
         ctrl["tracker"] = None     # that perception's default tracker (ControllerConfig.tracker)
-    for key in ("perception", "tracker", "predictor"):
+    for key in ("perception", "tracker", "predictor", "strategy"):
         if kw.get(key) is not None:
             ctrl[key] = kw[key]
     if kw.get("endpoint") is not None:

@@ -66,7 +66,7 @@ class MujocoArmDriver:
 
 
 class MujocoGripperDriver:
-    """Force-limited parallel gripper whose fingers take `closing_time_s` from open to closed."""
+    """Force-limited parallel gripper whose opening moves at `speed_m_s` (until a force stops it)."""
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, cfg: GripperConfig):
         self.model, self.data, self.cfg = model, data, cfg
@@ -74,7 +74,7 @@ class MujocoGripperDriver:
         self.qpos_adr = np.array([model.joint(n).qposadr[0] for n in FINGER_JOINTS])
         model.actuator_forcerange[self.act_ids] = [-cfg.force_n, cfg.force_n]
         self.half_max = cfg.max_width_m / 2
-        self._rate = self.half_max / cfg.closing_time_s  # setpoint speed per finger (m/s)
+        self._rate = cfg.speed_m_s / 2  # setpoint speed per finger (m/s)
         self._target = self.half_max
         self._setpoint = self.half_max
         data.ctrl[self.act_ids] = self._setpoint

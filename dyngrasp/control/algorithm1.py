@@ -17,6 +17,7 @@ from typing import Callable
 import numpy as np
 
 from dyngrasp.config import ControllerConfig, GripperConfig
+from dyngrasp.control.capture import Body, Jaws, capture_probability
 from dyngrasp.control.grasp_poses import pregrasp_pose, trigger_reached
 from dyngrasp.control.predictors import Prediction, Predictor, unwrap_half_turn
 from dyngrasp.control.safety import WorkspaceBox
@@ -40,7 +41,8 @@ class State(Enum):
 class Event:
     """Something the controller did, for logs, status and the evaluation harness."""
 
-    kind: str  # track_started, lost, attempt_started, gripper_closed, missed, released, aborted
+    kind: str  # track_started, lost, attempt_started, descent_aborted, gripper_closed, missed,
+    # released, aborted
     time_s: float
     data: dict = field(default_factory=dict)
 
@@ -57,13 +59,14 @@ class MotionGoal:
 class ControllerOutput:
     """What one `step` decided (base frame): the goal to servo to, the gripper command on the
     tick it changes ("close", "open", else None), the state, the tracked grasp and where the
-    predictor has it (None when not tracking)."""
+    predictor has it (None when not tracking), and the opening the jaws are commanded to (m)."""
 
     goal: MotionGoal
     gripper_action: str | None
     state: State
     target: np.ndarray | None
     prediction: Prediction | None
+    gripper_width_m: float
 
 
 class DynamicGraspController:
@@ -84,12 +87,15 @@ class DynamicGraspController:
         self.state = State.READY
         self.goal = MotionGoal(base_T_ready.copy(), np.zeros(6))
         self.gripper_action: str | None = "open"
+        self.opening_m = gripper.max_width_m   # what the jaws are commanded to
+        self.capture_p: float | None = None    # intercept: the last capture chance worked out
         self._reset_track()
         self._neutral_yaw = tool_yaw(base_T_ready[:3, :3])
         self._tcp_now = base_T_ready.copy()   # the latest TCP pose the controller was given
         self._state_since = 0.0
         self._closing = self._releasing = False
         self._close_started_s = self._release_started_s = 0.0
+        self._close_from_m = gripper.max_width_m   # the opening a close started from
         # When the TCP got back to the ready pose after an attempt (None: not yet).
         self._ready_since_s: float | None = -np.inf
 
@@ -138,8 +144,23 @@ class DynamicGraspController:
         """Swap in validated parameters (the tracker and predictor keep theirs)."""
         self.cfg = cfg
         self.track.cfg = self.track.estimator.cfg = cfg
-        # Line 18 looks where the fish will be when the fingers have closed.
-        self.horizon_s = self.gripper_cfg.closing_time_s + cfg.descend_time_s
+        self.intercept = cfg.strategy == "intercept"
+
+    @property
+    def horizon_s(self) -> float:
+        """Line 18 looks where the target will be when the pads meet it: the descent, and the
+        jaws' travel from the opening commanded to the tracked grasp's width."""
+        return self.cfg.descend_time_s + self._contact_travel_s(self._tracking_opening())
+
+    def _contact_travel_s(self, from_m: float) -> float:
+        return self.gripper_cfg.travel_time_s(from_m, min(self.track.width, from_m))
+
+    def _tracking_opening(self) -> float:
+        """intercept: the tracked grasp's width plus the margin; paper: the full stroke."""
+        full = self.gripper_cfg.max_width_m
+        if not self.intercept or self.target is None:
+            return full
+        return min(self.track.width + self.cfg.preshape_margin_m, full)
 
     # --- perception (lines 6-25) ------------------------------------------------------------
 
@@ -162,6 +183,9 @@ class DynamicGraspController:
         stamp_s = result.stamp_ns * 1e-9
         self._tcp_now = base_T_tcp_now.copy()
         if self.state is State.GRASPING:
+            if self.intercept and not self._closing:
+                self._check_descent(grasps, features, objects, stamp_s, now_s)
+                return
             if not self.cfg.refine_while_grasping:
                 return
             # Keep refining the grasp target while the fingers close, if the track holds.
@@ -205,12 +229,61 @@ class DynamicGraspController:
         if not self.track.settled() or \
                 not trigger_reached(self.base_T_tcp_pred, base_T_tcp_now, self.cfg):
             return False
+        if self.intercept:
+            self.capture_p = self._capture_p(self.base_T_tcp_pred, self.prediction)
+            if self.capture_p < self.cfg.capture_fire_p:
+                return False
         self._enter(State.GRASPING, now_s)
+        self._set_grasp_goal(now_s)
+        at_contact, now = self.prediction, self.predictor.predict(now_s)
+        # What the controller believes, for the harness to score against the truth.
         self._emit("attempt_started", now_s, track_started_s=self.track.started_s,
                    target_xyz=self.target[:3, 3].tolist(),
-                   tcp_goal_xyz=self.base_T_tcp_pred[:3, 3].tolist())
-        self._set_grasp_goal(now_s)
+                   tcp_goal_xyz=self.goal.base_T_tcp[:3, 3].tolist(), capture_p=self.capture_p,
+                   estimate={"xy": now.position[:2].tolist(), "yaw": now.yaw,
+                             "velocity_xy": now.velocity[:2].tolist(), "seen_s": self.track.last_seen_s},
+                   contact={"xy": at_contact.position[:2].tolist(), "yaw": at_contact.yaw,
+                            "at_s": now_s + self._contact_delay_s(now_s)})
         return True
+
+    def _capture_p(self, base_T_tcp: np.ndarray, pred: Prediction) -> float:
+        """The chance that jaws at base_T_tcp, open at the tracking opening, capture the target
+        the predictor has at `pred`, with the measured spread of such predictions."""
+        cfg = self.cfg
+        u = np.array([np.cos(pred.yaw), np.sin(pred.yaw)])
+        B = np.column_stack([u, [-u[1], u[0]]])   # body axes -> base
+        cov = np.zeros((3, 3))
+        cov[:2, :2] = B @ np.diag([cfg.capture_sigma_along_m ** 2, cfg.capture_sigma_across_m ** 2]) @ B.T
+        cov[2, 2] = np.radians(cfg.capture_sigma_yaw_deg) ** 2
+        jaws = Jaws(base_T_tcp[:2, 3], tool_yaw(base_T_tcp[:3, :3]) + np.pi / 2,
+                    self._tracking_opening(), self.gripper_cfg.pad_length_m)
+        length = self.track.estimator.length_m or cfg.body_length_m
+        body = Body(pred.position[:2], pred.yaw, cov, length, self.track.width)
+        return capture_probability(jaws, body, cfg.capture_middle_fraction)
+
+    def _check_descent(self, grasps, features, objects, stamp_s: float, now_s: float) -> None:
+        """intercept, descending: measure on, and retreat to the pre-grasp without closing when
+        the committed jaws would no longer capture the target where it is now predicted."""
+        idx, expected = self.track.associate(grasps, features, stamp_s)
+        if idx is None:
+            return
+        self.track.add(grasps, idx, stamp_s, objects, expected)
+        pred = self.predictor.predict(now_s + self._contact_delay_s(now_s))
+        self.capture_p = self._capture_p(self.goal.base_T_tcp, pred)
+        if self.capture_p >= self.cfg.capture_abort_p:
+            return
+        self._emit("descent_aborted", now_s, capture_p=self.capture_p)
+        self._enter(State.TRACKING, now_s)
+        self._set_pregrasp_goal(self._predicted_tcp(now_s + self.horizon_s))
+
+    def _contact_delay_s(self, now_s: float) -> float:
+        """From now until the pads meet the target, in a grasp: the rest of the descent, then
+        the jaws' travel (or what is left of it once closing)."""
+        if self._closing:
+            return max(self._contact_travel_s(self._close_from_m) - (now_s - self._close_started_s), 0.0)
+        # As if the jaws closed from the grasp's entry, half the descent on (the paper's lead).
+        since = now_s - self._state_since if self.state is State.GRASPING else 0.0
+        return max(self._contact_travel_s(self.opening_m) - since, 0.0) + 0.5 * self.cfg.descend_time_s
 
     def _coast(self, now_s: float) -> None:
         """Target briefly unseen: keep following its prediction, never trigger on it."""
@@ -229,11 +302,9 @@ class DynamicGraspController:
         return self.track.predicted_tcp(at_s, self._tcp_now, self._neutral_yaw)
 
     def _set_grasp_goal(self, now_s: float) -> None:
-        # Where the fingers will have closed.
-        remaining = max(self.gripper_cfg.closing_time_s - (now_s - self._state_since), 0.0)
-        lead = remaining + 0.5 * self.cfg.descend_time_s
+        # Where the pads will meet the target.
         self._last_check_s = now_s
-        tcp = self._predicted_tcp(now_s + lead)
+        tcp = self._predicted_tcp(now_s + self._contact_delay_s(now_s))
         tcp[:3, 3] += self.cfg.grasp_extra_depth_m * tcp[:3, 2]   # TCP z is the approach
         self.goal = MotionGoal(tcp, self.track.twist())
 
@@ -260,13 +331,14 @@ class DynamicGraspController:
             if (near or since >= cfg.close_delay_s) and not self._closing:
                 self._closing = True
                 self.gripper_action = "close"
-                self._close_started_s = now_s
-            if self._closing and \
-                    now_s - self._close_started_s >= self.gripper_cfg.closing_time_s + 0.1:
+                self._close_started_s, self._close_from_m = now_s, self.opening_m
+            if self._closing and now_s - self._close_started_s >= \
+                    self.gripper_cfg.travel_time_s(self._close_from_m, 0.0) + 0.1:
                 self._closing = False
                 self._emit("gripper_closed", now_s, width_m=gripper_width_m,
                            track_started_s=self.track.started_s,
-                           close_started_s=self._close_started_s)
+                           close_started_s=self._close_started_s,
+                           contact_s=self._close_started_s + self._contact_travel_s(self._close_from_m))
                 self._enter(State.LIFTING, now_s)
                 lift = base_T_tcp_now.copy()
                 lift[2, 3] = self.surface_z + cfg.lift_height_m
@@ -293,5 +365,11 @@ class DynamicGraspController:
                 self._releasing = False
                 self._emit("released", now_s)
                 self._go_ready(now_s, "released")
+        if self.gripper_action == "close":
+            self.opening_m = 0.0
+        elif self.gripper_action == "open":
+            self.opening_m = self.gripper_cfg.max_width_m
+        elif self.state is State.TRACKING or (self.state is State.GRASPING and not self._closing):
+            self.opening_m = self._tracking_opening()
         return ControllerOutput(self.goal, self.gripper_action, self.state, self.target,
-                                self.prediction if self.target is not None else None)
+                                self.prediction if self.target is not None else None, self.opening_m)

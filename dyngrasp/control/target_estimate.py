@@ -67,6 +67,11 @@ class TargetEstimator:
         return ObjectMeasurement(grasps.translations[own].mean(axis=0),
                                  grasps_yaw(grasps, own) if axis is None else axis, None)
 
+    @property
+    def length_m(self) -> float | None:
+        """The object's length from this track's uncut views (median), None before one."""
+        return float(np.median(self._lengths)) if self._lengths else None
+
     def _speed(self, stamp_s: float, segment: np.ndarray | None):
         """The object's speed along its axis from this segment and the last one it was measured
         on, when the frames are close enough in time to be the same object's (else None)."""

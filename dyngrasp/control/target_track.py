@@ -48,6 +48,7 @@ class TargetTrack:
     def _clear(self) -> None:
         self.target: np.ndarray | None = None     # last selected grasp, base frame
         self.depth = 0.02
+        self.width = 0.0                          # its opening (m)
         self.prediction: Prediction | None = None
         self.started_s: float | None = None
         self.last_seen_s = 0.0
@@ -85,6 +86,7 @@ class TargetTrack:
         first = self.target is None
         self.target = grasps.poses()[idx]
         self.depth = float(grasps.depths[idx])
+        self.width = float(grasps.widths[idx])
         self.last_seen_s = stamp_s
         self.coasting = False
         yaw = tool_yaw(base_T_tcp_from_grasp(self.target, self.depth)[:3, :3])

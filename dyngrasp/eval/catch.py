@@ -40,8 +40,7 @@ class CatchEpisode:
         self.cell.reset(self.tank.arm.q)
         self.robot, self.controller = self.cell.robot, self.cell.controller
         self.compute_s: list[float] = []   # perception's own time per frame, on this machine
-        self.referee = Referee(self.tank, cfg.robot.gripper.closing_time_s,
-                               narrate=progress if narrate else None)
+        self.referee = Referee(self.tank, narrate=progress if narrate else None)
         self.video = None
         if video is not None:
             from dyngrasp.eval.video import CatchVideo
@@ -96,10 +95,7 @@ class CatchEpisode:
             while self.events:
                 e = self.events.popleft()
                 referee.on_event(e.kind, e.time_s, e.data)
-            if cmd.gripper_action == "close":
-                tank.gripper.close()
-            elif cmd.gripper_action == "open":
-                tank.gripper.open()
+            tank.gripper.command_width(cmd.gripper_width_m)   # as the robot process does
             tank.arm.command(cmd.q, cmd.qd)
             tank.step(decimation)
             referee.after_step()
@@ -135,6 +131,19 @@ def success_ci95(successes: int, trials: int) -> list[float] | None:
     return [float(ci.low), float(ci.high)]
 
 
+def estimate_error_summary(episodes: list[dict]) -> dict:
+    """Median and p90 of the absolute estimate errors over every attempt (`Referee`): at line
+    18 (centre along / across the body, yaw, speed, the frame's age) and at contact."""
+    out = {}
+    for when in ("at_trigger", "at_contact"):
+        rows = [r for e in episodes for r in e.get("estimate_errors", {}).get(when, [])]
+        keys = sorted({k for r in rows for k in r})
+        out[when] = {k: {"p50": float(np.median(v)), "p90": float(np.percentile(v, 90))}
+                     for k in keys if (v := [abs(r[k]) for r in rows if k in r])}
+        out[when]["attempts"] = len(rows)
+    return out
+
+
 def aggregate(episodes: list[dict], settings: dict) -> dict:
     attempts = sum(e["attempts"] for e in episodes)
     catches = sum(e["catches"] for e in episodes)
@@ -142,7 +151,7 @@ def aggregate(episodes: list[dict], settings: dict) -> dict:
     caught = sum(e["fish_caught"] for e in episodes)
     ttg = [t for e in episodes for t in e["time_to_grasp_s"]]
     hunt = [t for e in episodes for t in e.get("hunt_time_s", [])]
-    failures = {c: sum(e["failures"][c] for e in episodes) for c in FAILURE_CAUSES}
+    failures = {c: sum(e["failures"].get(c, 0) for e in episodes) for c in FAILURE_CAUSES}
     return {
         "episodes": len(episodes), "attempts": attempts, "catches": catches,
         "attempt_success_rate": catches / attempts if attempts else 0.0,
@@ -154,6 +163,7 @@ def aggregate(episodes: list[dict], settings: dict) -> dict:
         "attempts_per_catch": attempts / catches if catches else None,
         "failures": failures,
         "lost_tracks": sum(e["lost_tracks"] for e in episodes),
+        "trigger_error": estimate_error_summary(episodes),
         "realtime_factor": sum(e["sim_s"] for e in episodes) / max(sum(e["wall_s"] for e in episodes), 1e-9),
         "per_episode": episodes,
         **settings,

@@ -254,7 +254,7 @@ class BinScene:
         w.set_fingers(min(float(gg.widths[k]) + OPEN_MARGIN_M, self.cfg.robot.gripper.max_width_m))
         w.move_tcp(observe, pre, 0.6)
         w.move_tcp(pre, goal, 0.6)
-        w.close_and_lift(goal, self.cfg.robot.gripper.closing_time_s, LIFT_M)
+        w.close_and_lift(goal, self.cfg.robot.gripper.travel_time_s(w.finger_opening(), 0.0), LIFT_M)
         raised = [i for i, z0 in before.items() if w.object_pose(i)[2, 3] - z0 > 0.6 * LIFT_M]
         # Held: still touching the hand after the hold (wedged between a pad and the housing
         # counts; it came out). Two objects out at once is a success for neither.

@@ -14,7 +14,7 @@ import numpy as np
 from sim_fish.tank import FishTank
 
 FAILURE_CAUSES = ("slipped_away", "prediction_ahead", "prediction_behind", "poor_grasp_pushed",
-                  "correspondence_switch", "unreachable", "lost_track", "timeout")
+                  "correspondence_switch", "unreachable", "descent_aborted", "lost_track", "timeout")
 LIMITED_SERVO = ("joint_bound", "workspace_clamp", "halt_for_singularity")
 
 
@@ -36,6 +36,9 @@ class Attempt:
     trigger_tcp_xy: tuple[float, float] | None = None   # where the TCP was at the trigger
     goal_xy: tuple[float, float] | None = None          # the predicted grasp it went for
     hunt_started_s: float | None = None  # the first track since the arm was last free
+    trigger_error: dict | None = None    # the controller's estimate at line 18 against the truth
+    contact_error: dict | None = None    # its prediction for contact against the truth then
+    contact: dict | None = None          # that prediction (xy, yaw, at_s), until scored
 
 
 @dataclass
@@ -60,11 +63,14 @@ class EpisodeResult:
                 causes[a.cause or "timeout"] += 1
         n = len(self.attempts)
         catches = sum(a.caught for a in self.attempts)
+        errors = {"at_trigger": [a.trigger_error for a in self.attempts if a.trigger_error],
+                  "at_contact": [a.contact_error for a in self.attempts if a.contact_error]}
         return {"seed": self.seed, "fish": self.fish, "attempts": n, "catches": catches,
                 "fish_caught": len(self.caught_fish),
                 "attempt_success_rate": catches / n if n else 0.0,
                 "object_success_rate": len(self.caught_fish) / self.fish if self.fish else 0.0,
                 "time_to_grasp_s": ttg, "hunt_time_s": hunt, "failures": causes, "lost_tracks": self.lost_tracks,
+                "estimate_errors": errors,
                 "sim_s": self.sim_s, "wall_s": self.wall_s}
 
 
@@ -102,9 +108,9 @@ class Trace:
 class Referee:
     """Feed it the controller's events and call `after_step` after every physics advance."""
 
-    def __init__(self, tank: FishTank, closing_time_s: float, narrate=None, clock_offset_s: float = 0.0):
+    def __init__(self, tank: FishTank, narrate=None, clock_offset_s: float = 0.0):
         """clock_offset_s: the controller's clock minus the tank's (events carry the former)."""
-        self.tank, self.closing_time_s, self.narrate = tank, closing_time_s, narrate
+        self.tank, self.narrate = tank, narrate
         self._clock = lambda t: t + clock_offset_s
         self.result = EpisodeResult(tank.seed, tank.cfg.sim.fish.count)
         self.attempt: Attempt | None = None
@@ -142,13 +148,21 @@ class Referee:
             self.attempt = Attempt(time_s, data["track_started_s"], first, fish,
                                    trigger_tcp_xy=tuple(self._tcp.xpos[:2].tolist()),
                                    goal_xy=tuple(data["tcp_goal_xyz"][:2]) if "tcp_goal_xyz" in data else None,
-                                   hunt_started_s=self._hunt_started_s)
+                                   hunt_started_s=self._hunt_started_s, contact=data.get("contact"))
+            if "estimate" in data:
+                self.attempt.trigger_error = self._estimate_error(fish, data["estimate"], time_s)
             self.result.attempts.append(self.attempt)
             self._phase = "grasping"
         elif kind == "gripper_closed":
             self._phase = "holding"
             if self.attempt is not None:
-                self.attempt.closed_s = data["close_started_s"] + self.closing_time_s
+                self.attempt.closed_s = data.get("contact_s", data["close_started_s"])
+        elif kind == "descent_aborted":
+            # Called off before closing: still an attempt (no rate may rise by attempting less).
+            self._phase = "ready"
+            if self.attempt is not None:
+                a, self.attempt = self.attempt, None
+                a.cause = "descent_aborted"
         elif kind in ("missed", "released", "aborted"):
             self._phase, self._hunt_started_s = "ready", None
             if self.attempt is not None:
@@ -175,12 +189,32 @@ class Referee:
             tr.fish_xy.append([tuple(f.world_T_fish[:2, 3].tolist()) for f in tank.truth.fish()])
         if self.attempt is not None:
             self._watch(self.attempt)
+            c = self.attempt.contact
+            if c is not None and self._clock(tank.time_s) >= c["at_s"]:
+                self.attempt.contact_error = self._estimate_error(self.attempt.fish, c)
+                self.attempt.contact = None
         log = self.tank.caught_log
         for _, fish in log[self._caught_seen:]:
             self.result.caught_fish.append(fish)
             if self.attempt is not None:
                 self.attempt.caught = True
         self._caught_seen = len(log)
+
+    def _estimate_error(self, fish_id: int, estimate: dict, now_s: float | None = None) -> dict:
+        """An estimate of a fish (xy, yaw; optionally velocity_xy and seen_s, the stamp of the
+        frame it last used) against the truth now: the centre's error along and across the
+        body (m), yaw modulo a half turn (deg), speed (m/s) and the frame's age (s)."""
+        f = self.tank.truth.fish()[fish_id]
+        axis = f.world_T_fish[:2, 0] / max(np.linalg.norm(f.world_T_fish[:2, 0]), 1e-9)
+        e = np.asarray(estimate["xy"]) - f.world_T_fish[:2, 3]
+        yaw = float(np.arctan2(axis[1], axis[0]))
+        out = {"along_m": float(e @ axis), "across_m": float(e @ [-axis[1], axis[0]]),
+               "yaw_deg": float(np.degrees((estimate["yaw"] - yaw + np.pi / 2) % np.pi - np.pi / 2))}
+        if "velocity_xy" in estimate:
+            out["speed_mps"] = float(np.linalg.norm(estimate["velocity_xy"]) - np.linalg.norm(f.velocity[:2]))
+        if "seen_s" in estimate and now_s is not None:
+            out["latency_s"] = float(now_s - estimate["seen_s"])
+        return out
 
     def _watch(self, a: Attempt) -> None:
         left, right = self.tank.catches.touching()

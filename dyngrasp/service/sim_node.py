@@ -136,7 +136,7 @@ class SimNode:
         steps = max(1, int(round(state_period / tank.dt_s)))
         cam_period = 1.0 / cfg.robot.camera.rate_hz
         offset = self.clock_s + EPISODE_GAP_S
-        referee = Referee(tank, cfg.robot.gripper.closing_time_s, clock_offset_s=offset)
+        referee = Referee(tank, clock_offset_s=offset)
         self._events.clear()
         self.commands.take()            # a command from the last episode is not for this one
         holding, seq, next_frame = True, 0, 0.0

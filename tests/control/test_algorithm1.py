@@ -506,3 +506,84 @@ def test_step_returns_one_typed_output_and_observers_see_each_measurement():
     measured = [d for k, d in seen if k == "measured"]
     assert len(measured) == 3 and all(d["track"] == measured[0]["track"] for d in measured)
     assert any(k == "associated" for k, _ in seen)
+
+
+# --- the intercept strategy: pre-shaped jaws, a capture-aware line 18, a descent that retreats ---
+
+INTERCEPT = PAPER.model_copy(update={"strategy": "intercept", "refine_while_grasping": False,
+                                     "preshape_margin_m": 0.02, "capture_sigma_along_m": 0.005,
+                                     "capture_sigma_across_m": 0.003, "capture_sigma_yaw_deg": 5.0})
+
+
+def wide(points, stamp_s: float, width: float, yaw: float = 0.0) -> PerceptionResult:
+    r = result(points, stamp_s, yaw=yaw)
+    r.grasps.grasp_group_array[:, 1] = width
+    return r
+
+
+@pytest.mark.parametrize("width, opening", [(0.03, 0.05), (0.075, 0.085)])
+def test_intercept_opens_the_jaws_to_the_grasp_width_plus_the_margin_never_beyond_the_stroke(width, opening):
+    c = make_ctrl(INTERCEPT)
+    assert c.step(0.0, FAR_TCP, 0.085).gripper_width_m == pytest.approx(0.085)   # ready: open
+    c.on_perception(wide([[0.5, 0.0, -0.2]], 0.0, width), 0.0, FAR_TCP)
+    assert c.step(0.01, FAR_TCP, 0.085).gripper_width_m == pytest.approx(opening)
+    paper = make_ctrl(PAPER)
+    paper.on_perception(wide([[0.5, 0.0, -0.2]], 0.0, width), 0.0, FAR_TCP)
+    assert paper.step(0.01, FAR_TCP, 0.085).gripper_width_m == pytest.approx(0.085)   # full stroke
+
+
+def test_the_horizon_counts_the_travel_of_the_close_commanded():
+    """From the pre-shaped opening the pads meet a 3 cm grasp after 2 cm of travel."""
+    speed = GripperConfig().speed_m_s
+    for cfg, travel in ((PAPER, 0.085 - 0.03), (INTERCEPT, 0.02)):
+        c = make_ctrl(cfg)
+        c.on_perception(wide([[0.5, 0.0, -0.2]], 0.0, 0.03), 0.0, FAR_TCP)
+        assert c.horizon_s == pytest.approx(cfg.descend_time_s + travel / speed)
+
+
+def test_line_18_waits_for_a_capture_it_believes_in():
+    """On the grasp, jaws 2 cm wider than the body: intercept fires. Jaws pre-shaped to the
+    body's width exactly leave no room for any error: line 18 holds."""
+    g = np.array([0.5, 0.0, -0.2])
+    tcp = base_T_tcp_from_grasp(top_down_grasp(g), DEPTH)
+    c = make_ctrl(INTERCEPT)
+    c.on_perception(wide([g], 0.0, 0.03), 0.0, tcp)
+    assert c.state is State.GRASPING and c.capture_p >= INTERCEPT.capture_fire_p
+    c = make_ctrl(INTERCEPT.model_copy(update={"preshape_margin_m": 0.0}))
+    c.on_perception(wide([g], 0.0, 0.03), 0.0, tcp)
+    assert c.state is State.TRACKING and c.capture_p < 0.1
+
+
+def test_the_descent_retreats_without_closing_when_the_fish_turns_away():
+    """Scripted: line 18 fires on a still fish; during the descent it darts 4 cm sideways, out
+    of the committed jaws. The controller goes back to the pre-grasp, tracking, jaws open."""
+    g = np.array([0.5, 0.0, -0.2])
+    tcp = base_T_tcp_from_grasp(top_down_grasp(g), DEPTH)
+    events = []
+    c = make_ctrl(INTERCEPT)
+    c.on_event = events.append
+    c.on_perception(wide([g], 0.0, 0.03), 0.0, tcp)
+    assert c.state is State.GRASPING
+    above = tcp.copy()
+    above[2, 3] += 0.03                                      # still on the way down: no close yet
+    assert c.step(0.02, above, 0.05).gripper_action is None
+    for k, dy in enumerate([0.02, 0.04, 0.04]):
+        t = 0.033 * (k + 1)
+        c.on_perception(wide([g + [0.0, dy, 0.0]], t, 0.03), t + 0.01, above)
+        if c.state is not State.GRASPING:
+            break
+    assert c.state is State.TRACKING
+    assert [e.kind for e in events][-1] == "descent_aborted"
+    out = c.step(0.2, above, 0.05)
+    assert out.gripper_action is None and out.gripper_width_m == pytest.approx(0.05)
+    assert out.goal.base_T_tcp[2, 3] > tcp[2, 3] + 0.03 - 1e-9   # back up at the pre-grasp
+
+
+def test_a_bad_strategy_or_predictor_name_is_a_config_error_naming_the_field():
+    from dyngrasp.config import parse_config
+    from dyngrasp.exceptions import ConfigError
+
+    with pytest.raises(ConfigError, match="strategy"):
+        parse_config({"controller": {"strategy": "grab"}}, source="test")
+    with pytest.raises(ConfigError, match="predictor"):
+        parse_config({"controller": {"predictor": "lstm"}}, source="test")

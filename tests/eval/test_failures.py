@@ -68,16 +68,16 @@ def fake_tank():
 def test_hunt_time_runs_across_lost_tracks_and_restarts_after_an_attempt():
     from dyngrasp.eval.referee import Referee
 
-    ref = Referee(fake_tank(), closing_time_s=0.3)
+    ref = Referee(fake_tank())
     at = {"target_xyz": [0.0, 0.0, 0.0]}
     for kind, t, data in [
         ("track_started", 1.0, at | {"stamp_s": 0.9}), ("lost", 1.5, {}),
         ("track_started", 2.0, at | {"stamp_s": 1.95}),
         ("attempt_started", 3.0, at | {"track_started_s": 1.95}),
-        ("gripper_closed", 3.3, {"close_started_s": 3.2}), ("missed", 4.0, {}),
+        ("gripper_closed", 3.6, {"close_started_s": 3.2, "contact_s": 3.5}), ("missed", 4.0, {}),
         ("track_started", 5.0, at | {"stamp_s": 4.9}),
         ("attempt_started", 6.0, at | {"track_started_s": 4.9}),
-        ("gripper_closed", 6.3, {"close_started_s": 6.2}), ("released", 7.0, {}),
+        ("gripper_closed", 6.6, {"close_started_s": 6.2, "contact_s": 6.5}), ("released", 7.0, {}),
     ]:
         ref.on_event(kind, t, data)
     out = ref.result.summary()
