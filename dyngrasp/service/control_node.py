@@ -60,6 +60,7 @@ class ControlNode:
         self._last_q = np.array(cfg.robot.q_ready)
         self._servo_status = "NO_TARGET"
         self._tick_us: deque[float] = deque(maxlen=1000)
+        self._frame_to_cmd_ms: deque[float] = deque(maxlen=2000)   # frame capture -> its first command
         s = session
         self._subs = [s.declare_subscriber(k.robot_state, self.states),
                       s.declare_subscriber(k.grasps, self.grasps)]
@@ -176,6 +177,8 @@ class ControlNode:
         if g is not None:
             self._last_perception_wall = time.monotonic()
             gh, body = g
+            # Capture to the command this tick publishes, on the robot's clock (both stamps are).
+            self._frame_to_cmd_ms.append((header.stamp_ns - gh.stamp_ns) * 1e-6)
             if self.active:
                 self.cell.perceive(PerceptionResult(GraspGroup(body.grasps), body.features, gh.stamp_ns,
                                                     body.base_T_cam, float(body.timing[0]) * 1e-3,
@@ -209,7 +212,9 @@ class ControlNode:
                 "inputs": {"robot": {"ok": self._robot_ok, "age_s": now - self._last_state_wall,
                                      **self.states.health()},
                            "perception": {"ok": now - self._last_perception_wall < self.cfg.service.perception_stale_s,
-                                          "age_s": now - self._last_perception_wall, **self.grasps.health()}},
+                                          "age_s": now - self._last_perception_wall,
+                                          "frame_to_command_ms_p95": float(np.percentile(self._frame_to_cmd_ms, 95))
+                                          if self._frame_to_cmd_ms else None, **self.grasps.health()}},
                 "servo": {"status": self._servo_status, **self.servo_stats, **self._tick_percentiles()},
                 "bad_queries": self.bad_queries}
 

@@ -84,6 +84,8 @@ class _Health:
         skipped = sum(s.get("states_skipped", 0) for s in servo)
         misses = sum(s.get("deadline_misses", 0) for s in servo)
         p99 = [s["tick_us_p99"] for s in servo if s.get("tick_us_p99") is not None]
+        f2c = [c["inputs"]["perception"].get("frame_to_command_ms_p95") for c in self.control if c]
+        f2c = [v for v in f2c if v is not None]
         frames = seconds = 0.0
         for st, first in zip(self.perceive, self._perceive_first):
             if st and first is not None:
@@ -93,36 +95,43 @@ class _Health:
                 "controller_states_skipped_rate": skipped / (ticks + skipped) if ticks else None,
                 "controller_deadline_miss_rate": misses / ticks if ticks else None,
                 "controller_tick_us_p99": max(p99) if p99 else None,
-                "perception_hz": frames / seconds if seconds > 0 else None}
+                "perception_hz": frames / seconds if seconds > 0 else None,
+                "frame_to_command_ms_p95": max(f2c) if f2c else None}
 
 
 def run_demo(cfg: CellConfig, episodes: int, seed: int, time_limit_s: float,
              run_dir: Path = Path("runs/demo"), realtime: bool = True, max_restarts: int = 3) -> dict:
     """Run the cell as processes until the sim is done; returns the sim's figures with the
     cell's real-time figures and `node_restarts`. A controller or perception process that dies
-    is started again (at most max_restarts times each) and the episode goes on. The HTML
-    report goes to run_dir/report/index.html."""
+    is started again (at most max_restarts times each) and the episode goes on; a robot
+    process (the sim) that dies is started again on the episodes it had not finished, the one
+    it was in starting over from its seed (`episodes_restarted`). The HTML report goes to
+    run_dir/report/index.html."""
+    from dyngrasp.service.sim_node import episodes_log
+
     run_dir.mkdir(parents=True, exist_ok=True)
     cell = run_dir / "cell.json"            # every process reads the same, validated cell
     cell.write_text(json.dumps(cfg.model_dump(), indent=1))
     report = run_dir / "report.json"
-    report.unlink(missing_ok=True)
+    for old in run_dir.glob("report*.json*"):
+        old.unlink()
     c = cfg.controller
     progress(f"dyngrasp demo: cell {cfg.name} on {cfg.service.endpoint}, {episodes} episode(s) of "
              f"{cfg.sim.fish.count} fish from seed {seed}, perception={c.perception} "
              f"tracker={c.tracker} predictor={c.predictor}")
     if c.perception == "oracle":
         progress("  (oracle perception reads simulator truth: an upper bound, not the product)")
-    sim_args = ["sim", "--config", str(cell), "--episodes", str(episodes), "--seed", str(seed),
-                "--time-limit", str(time_limit_s), "--report", str(report),
-                "--html", str(run_dir / "report"),
-                "--wait-for", "control,perceive"]
-    if not realtime:
-        sim_args.append("--no-realtime")
-    sim = _spawn(sim_args)
+    def start_sim(first: int, runs: int, path: Path) -> subprocess.Popen:
+        args = ["sim", "--config", str(cell), "--episodes", str(runs), "--seed", str(first),
+                "--time-limit", str(time_limit_s), "--report", str(path),
+                "--html", str(run_dir / "report"), "--wait-for", "control,perceive"]
+        return _spawn(args + ([] if realtime else ["--no-realtime"]))
+
+    sim = start_sim(seed, episodes, report)
     names = ("control", "perceive")
     nodes = {n: _spawn([n, "--config", str(cell)]) for n in names}
-    restarts = {n: 0 for n in names}
+    restarts = {n: 0 for n in (*names, "sim")}
+    sim_reports = [report]
     keys = CellKeys(cfg.name, cfg.service.camera)
     narrator, health = _Narrator(cfg.sim.fish.count), _Health()
     session = open_session(cfg.service, robot=cfg.name, user=os.environ.get("DYNGRASP_USER", "operator"))
@@ -132,9 +141,18 @@ def run_demo(cfg: CellConfig, episodes: int, seed: int, time_limit_s: float,
             session.declare_subscriber(keys.perception_status, health.on_perceive)]
     try:
         deadline = time.monotonic() + episodes * time_limit_s * 4 + 120
-        while sim.poll() is None:
+        while sim.poll() is None or (sim.returncode != 0 and restarts["sim"] < max_restarts):
             if time.monotonic() > deadline:
                 raise DyngraspError("demo: the sim did not finish in time")
+            if sim.poll() is not None:   # the robot process died: the rest of its episodes again
+                done = sum(_episodes_done(episodes_log(r)) for r in sim_reports)
+                restarts["sim"] += 1
+                progress(f"demo: sim exited (rc={sim.returncode}) after {done} finished episode(s); "
+                         f"restarting it ({restarts['sim']}/{max_restarts})")
+                sim_reports.append(run_dir / f"report_{restarts['sim']}.json")
+                sim = start_sim(seed + done, episodes - done, sim_reports[-1])
+                deadline += time_limit_s * 4 + 60
+                continue
             for name, proc in nodes.items():
                 if proc.poll() is None:
                     continue
@@ -169,5 +187,20 @@ def run_demo(cfg: CellConfig, episodes: int, seed: int, time_limit_s: float,
            if p.returncode != 0 and not (p.pid in terminated and p.returncode == -signal.SIGTERM)]
     if bad:
         raise DyngraspError("demo: unclean shutdown: " + ", ".join(bad))
-    return {**json.loads(report.read_text()), **health.figures(),
+    summary = json.loads(sim_reports[-1].read_text())
+    if restarts["sim"]:
+        from dyngrasp.eval.catch import aggregate
+
+        ran = [json.loads(line) for r in sim_reports for line in _lines(episodes_log(r))]
+        keep = {k: v for k, v in summary.items() if k not in aggregate([], {})}
+        summary = {**aggregate(ran, keep), "seed": seed, "episodes_restarted": restarts["sim"]}
+    return {**summary, **health.figures(),
             "node_restarts": sum(restarts.values()), "node_restarts_by_node": restarts}
+
+
+def _lines(path: Path) -> list[str]:
+    return [ln for ln in path.read_text().splitlines() if ln.strip()] if path.exists() else []
+
+
+def _episodes_done(path: Path) -> int:
+    return len(_lines(path))

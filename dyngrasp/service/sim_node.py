@@ -86,6 +86,11 @@ class FrameWorker:
         self._thread.join(timeout=5)
 
 
+def episodes_log(report: Path) -> Path:
+    """Where `run` appends each finished episode's figures (one JSON line) beside its report."""
+    return report.with_name(report.stem + ".episodes.jsonl")
+
+
 class SimNode:
     """Runs seeded episodes of the simulated cell on one Zenoh session."""
 
@@ -228,6 +233,9 @@ class SimNode:
                 break
             ep = self.run_episode(seed + k, time_limit_s)
             results.append(ep)
+            if report is not None:   # finished episodes survive this process (demo restarts it)
+                with episodes_log(report).open("a") as f:
+                    f.write(json.dumps(ep) + "\n")
             progress(f"sim: episode {k + 1}/{episodes} (seed {seed + k}): caught {ep['fish_caught']}/"
                      f"{ep['fish']} fish, {ep['catches']}/{ep['attempts']} attempts, "
                      f"{ep['sim_s']:.0f} s simulated in {ep['wall_s']:.0f} s")

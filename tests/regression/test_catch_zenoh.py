@@ -40,7 +40,7 @@ def test_demo_over_zenoh_catches_fish(tmp_path):
     keys = {"episodes", "attempts", "catches", "attempt_success_rate", "object_success_rate",
             "time_to_grasp_s_median", "failures", "lost_tracks", "realtime_factor", "per_episode",
             "controller_states_skipped_rate", "controller_deadline_miss_rate",
-            "controller_tick_us_p99", "perception_hz", "node_restarts"}
+            "controller_tick_us_p99", "perception_hz", "frame_to_command_ms_p95", "node_restarts"}
     assert keys <= set(result)
     caught = result["per_episode"][0]["fish_caught"]
     assert caught >= MIN_FISH_CAUGHT, done.stderr[-3000:]
@@ -51,16 +51,15 @@ def test_demo_over_zenoh_catches_fish(tmp_path):
     assert (tmp_path / "report" / "index.html").stat().st_size > 0
 
 
-def test_a_killed_perception_node_is_restarted_and_the_demo_finishes(tmp_path):
-    """kill -9 of the perception process mid-episode: the demo starts it again, counts it, and
-    ends with rc 0 (the controller stops approaching while perception is stale)."""
+def _demo_with_a_kill(tmp_path, node: str, episodes: int, fish: int, time_limit_s: float):
+    """Run the demo and kill -9 the `node` process once it has served for 3 s; (rc, result, stderr)."""
     import os
     import signal
     import time
 
     demo = subprocess.Popen(
-        [sys.executable, "-m", "dyngrasp.cli", "demo", "--perception", "oracle", "--episodes", "1",
-         "--seed", "0", "--fish", "4", "--time-limit", "40", "--endpoint", free_endpoint(),
+        [sys.executable, "-m", "dyngrasp.cli", "demo", "--perception", "oracle", "--episodes", str(episodes),
+         "--seed", "0", "--fish", str(fish), "--time-limit", str(time_limit_s), "--endpoint", free_endpoint(),
          "--out", str(tmp_path), "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 120
@@ -68,7 +67,7 @@ def test_a_killed_perception_node_is_restarted_and_the_demo_finishes(tmp_path):
         killed = False
         while not killed and time.monotonic() < deadline and demo.poll() is None:
             time.sleep(1.0)
-            found = subprocess.run(["pgrep", "-f", f"dyngrasp.cli perceive --config {tmp_path}"],
+            found = subprocess.run(["pgrep", "-f", f"dyngrasp.cli {node} --config {tmp_path}"],
                                    capture_output=True, text=True).stdout.split()
             if not found:
                 continue
@@ -80,12 +79,28 @@ def test_a_killed_perception_node_is_restarted_and_the_demo_finishes(tmp_path):
                 killed = True
             except ProcessLookupError:   # it went between the lookup and the kill: look again
                 continue
-        assert killed, "no perception process to kill"
-        out, err = demo.communicate(timeout=240)
+        assert killed, f"no {node} process to kill"
+        out, err = demo.communicate(timeout=300)
     finally:
         if demo.poll() is None:
             demo.kill()
     assert demo.returncode == 0, err[-3000:]
-    result = json.loads(out.strip().splitlines()[-1])
+    return json.loads(out.strip().splitlines()[-1]), err
+
+
+def test_a_killed_perception_node_is_restarted_and_the_demo_finishes(tmp_path):
+    """kill -9 of the perception process mid-episode: the demo starts it again, counts it, and
+    ends with rc 0 (the controller stops approaching while perception is stale)."""
+    result, err = _demo_with_a_kill(tmp_path, "perceive", 1, 4, 40)
     assert result["node_restarts"] == 1 and result["node_restarts_by_node"]["perceive"] == 1
     assert "restarting it (1/3)" in err
+
+
+def test_a_killed_robot_process_is_restarted_on_the_episodes_it_had_not_finished(tmp_path):
+    """kill -9 of the sim (the robot process) in its first episode: the demo starts it again on
+    both episodes (the interrupted one over from its seed), the controller re-seeds from the new
+    robot state, and the figures cover the two episodes."""
+    result, err = _demo_with_a_kill(tmp_path, "sim", 2, 2, 15)
+    assert result["node_restarts_by_node"]["sim"] == 1 and result["episodes_restarted"] == 1
+    assert result["episodes"] == 2 and [e["seed"] for e in result["per_episode"]] == [0, 1]
+    assert "sim exited" in err and result["frame_to_command_ms_p95"] is not None
