@@ -212,7 +212,7 @@ def _demo(args: argparse.Namespace) -> int:
     from dyngrasp.service.demo import run_demo
 
     result = run_demo(_cell(args), args.episodes, args.seed, args.time_limit, Path(args.out),
-                      realtime=not args.no_realtime)
+                      realtime=not args.no_realtime, cpu_hogs=args.cpu_hog)
     if not args.json:
         result = {k: v for k, v in result.items() if k != "per_episode"}
     emit(result, args.json, "dyngrasp demo")
@@ -534,6 +534,9 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--predictor", choices=["momentum", "kalman", "imm"], default=None)
     demo.add_argument("--strategy", choices=["paper", "intercept"], default=None)
     demo.add_argument("--no-realtime", action="store_true", help="run the sim as fast as it can")
+    demo.add_argument("--cpu-hog", type=int, default=0, metavar="N", help=(
+        "run N busy processes of its own beside the cell (bounded to the demo's run) to measure "
+        "how the real-time figures degrade under load"))
     demo.add_argument("--out", default="runs/demo", help="where the cell config and report go")
     demo.add_argument("--json", action="store_true", help="print one JSON object last")
     demo.set_defaults(func=_demo)

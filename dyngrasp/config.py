@@ -342,12 +342,12 @@ class ControllerConfig(_Section):
         "intercept: the opening beyond the tracked grasp's width while servoing (m)."))
     capture_fire_p: float = Field(0.5, ge=0, le=1, description="intercept: line 18 needs this capture chance.")
     capture_abort_p: float = Field(0.2, ge=0, le=1, description="intercept: below it the descent retreats.")
-    capture_sigma_along_m: float = Field(0.015, ge=0, le=0.2, description=(
+    capture_sigma_along_m: float = Field(0.021, ge=0, le=0.2, description=(
         "intercept: the spread (1 sigma) of the predicted centre at contact along the body (m), "
         "as measured (`eval catch`: trigger_error.at_contact, p50 / 0.674). Measured, not the "
         "filter's covariance: its process noise is set for a quick response, not a true spread."))
-    capture_sigma_across_m: float = Field(0.008, ge=0, le=0.2, description="intercept: the same across the body (m).")
-    capture_sigma_yaw_deg: float = Field(15.0, ge=0, le=90, description="intercept: the same for yaw (deg).")
+    capture_sigma_across_m: float = Field(0.0105, ge=0, le=0.2, description="intercept: the same across the body (m).")
+    capture_sigma_yaw_deg: float = Field(25.0, ge=0, le=90, description="intercept: the same for yaw (deg).")
     capture_middle_fraction: float = Field(0.5, ge=0, le=1, description=(
         "intercept: the pads must close on this middle fraction of the body (not its tail)."))
     body_length_m: float = Field(0.10, gt=0, le=1, description=(
@@ -444,7 +444,7 @@ class AnalyticDetectorConfig(_Section):
 class LearnedDetectorConfig(_Section):
     """The learned geometry module (GSNet-shaped) at inference."""
 
-    weights: str = Field("weights/geometry_v3.pt", description=(
+    weights: str = Field("weights/geometry_v4.pt", description=(
         "Checkpoint; a relative path is looked up from the working folder, then the repository."))
     seeds: int = Field(1024, ge=1, le=8192, description="Graspable points sampled (paper: M = 1024).")
     objectness_thresh: float = Field(0.5, ge=0, le=1)
@@ -475,7 +475,7 @@ class LearnedDetectorConfig(_Section):
         "(~18 ms a tank frame) and fish tracking lost by it, so it is on in "
         "configs/bin_picking.yaml and off by default (docs/learned.md)."))
     threads: int = Field(2, ge=1, le=64, description="torch CPU threads.")
-    association_weights: str | None = Field("weights/association_v2.pt", description=(
+    association_weights: str | None = Field("weights/association_v3.pt", description=(
         "The temporal association module's checkpoint: its feature vectors become each "
         "grasp's features (what `--tracker association` compares). None: seed features."))
 
@@ -492,6 +492,9 @@ class GeometryTrainConfig(_Section):
     """`dyngrasp train geometry`: the recipe (configs/geometry_cpu.yaml is the default)."""
 
     data: DataFolders = Field(..., description="`dyngrasp data generate` folder(s).")
+    data_weights: list[PositiveFloat] | None = Field(None, description=(
+        "How often a step draws from each data folder, in their order (normalised); None: "
+        "every frame alike, so a folder counts by its size."))
     init: str | None = Field(None, description=(
         "Geometry weights to start from (fine-tuning on new data); None: from scratch."))
     out: str = Field("runs/geometry", description="Checkpoints and metrics.jsonl go here.")

@@ -99,8 +99,13 @@ class _Health:
                 "frame_to_command_ms_p95": max(f2c) if f2c else None}
 
 
+# A CPU hog: one core busy until it is stopped or the bound passes (it never outlives a demo).
+_HOG = "import sys, time\nend = time.monotonic() + float(sys.argv[1])\nwhile time.monotonic() < end:\n    pass"
+
+
 def run_demo(cfg: CellConfig, episodes: int, seed: int, time_limit_s: float,
-             run_dir: Path = Path("runs/demo"), realtime: bool = True, max_restarts: int = 3) -> dict:
+             run_dir: Path = Path("runs/demo"), realtime: bool = True, max_restarts: int = 3,
+             cpu_hogs: int = 0) -> dict:
     """Run the cell as processes until the sim is done; returns the sim's figures with the
     cell's real-time figures and `node_restarts`. A controller or perception process that dies
     is started again (at most max_restarts times each) and the episode goes on; a robot
@@ -127,6 +132,10 @@ def run_demo(cfg: CellConfig, episodes: int, seed: int, time_limit_s: float,
                 "--html", str(run_dir / "report"), "--wait-for", "control,perceive"]
         return _spawn(args + ([] if realtime else ["--no-realtime"]))
 
+    bound_s = episodes * time_limit_s * 4 + 180
+    hogs = [subprocess.Popen([sys.executable, "-c", _HOG, str(bound_s)]) for _ in range(cpu_hogs)]
+    if hogs:
+        progress(f"demo: {cpu_hogs} CPU hog(s) running beside the cell")
     sim = start_sim(seed, episodes, report)
     names = ("control", "perceive")
     nodes = {n: _spawn([n, "--config", str(cell)]) for n in names}
@@ -172,6 +181,8 @@ def run_demo(cfg: CellConfig, episodes: int, seed: int, time_limit_s: float,
             s.undeclare()
         session.close()
         terminated = set()
+        for p in hogs:
+            p.kill()
         for p in [sim, *nodes.values()]:
             if p.poll() is None:
                 p.terminate()
@@ -194,7 +205,7 @@ def run_demo(cfg: CellConfig, episodes: int, seed: int, time_limit_s: float,
         ran = [json.loads(line) for r in sim_reports for line in _lines(episodes_log(r))]
         keep = {k: v for k, v in summary.items() if k not in aggregate([], {})}
         summary = {**aggregate(ran, keep), "seed": seed, "episodes_restarted": restarts["sim"]}
-    return {**summary, **health.figures(),
+    return {**summary, **health.figures(), "cpu_hogs": cpu_hogs,
             "node_restarts": sum(restarts.values()), "node_restarts_by_node": restarts}
 
 

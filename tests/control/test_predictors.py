@@ -229,36 +229,37 @@ def test_imm_weights_the_manoeuvre_model_as_a_turn_begins_and_the_cruise_model_o
     assert peaks["straight"] < 0.3 < 0.7 < peaks["turn"]
 
 
-@pytest.mark.parametrize("turn", ["constant", "after_a_straight_run"])
-def test_imm_predicts_a_turning_body_better_than_constant_velocity(turn):
-    """0.4 s ahead (the catch's horizon), mean error over seeds and the frames after the turn
-    has begun: below the single cruise-model Kalman filter's."""
-    rate = (lambda t: 1.5) if turn == "constant" else (lambda t: 0.0 if t < 1.0 else 2.0)
+def prediction_errors(rate, seeds: int, scored) -> dict[str, float]:
+    """Mean horizontal error 0.4 s (6 frames) ahead, IMM and the single cruise-model Kalman
+    filter, over seeded tracks, at the frames scored(k, t) picks."""
     errors = {"imm": [], "kalman": []}
-    for seed in range(6):
+    for seed in range(seeds):
         track = swim(rate, 40, seed)
         preds = {"imm": imm(), "kalman": make_predictor("kalman", 10, FISH_KALMAN)}
         for k, (t, p, y, *_) in enumerate(track):
             for name, pred in preds.items():
                 pred.update(t, p, y)
-                if k + 6 < len(track) and t >= 1.2:
+                if k + 6 < len(track) and scored(k, t):
                     errors[name].append(np.linalg.norm(pred.predict(track[k + 6][0]).position[:2]
                                                        - track[k + 6][3][:2]))
-    assert np.mean(errors["imm"]) < (0.98 if turn == "constant" else 0.6) * np.mean(errors["kalman"])
+    return {name: float(np.mean(e)) for name, e in errors.items()}
+
+
+@pytest.mark.parametrize("turn", ["constant", "after_a_straight_run"])
+def test_imm_predicts_a_turning_body_better_than_constant_velocity(turn):
+    """0.4 s ahead (the catch's horizon), over the frames after the turn has begun."""
+    rate = (lambda t: 1.5) if turn == "constant" else (lambda t: 0.0 if t < 1.0 else 2.0)
+    e = prediction_errors(rate, 6, lambda k, t: t >= 1.2)
+    assert e["imm"] < (0.98 if turn == "constant" else 0.6) * e["kalman"]
 
 
 def test_imm_holds_a_straight_run_as_well_as_constant_velocity_and_gives_a_covariance():
-    errors = {"imm": [], "kalman": []}
-    for seed in range(4):
-        track = swim(lambda t: 0.0, 40, seed)
-        preds = {"imm": imm(), "kalman": make_predictor("kalman", 10, FISH_KALMAN)}
-        for k, (t, p, y, *_) in enumerate(track):
-            for name, pred in preds.items():
-                pred.update(t, p, y)
-                if k + 6 < len(track) and k >= 10:
-                    errors[name].append(np.linalg.norm(pred.predict(track[k + 6][0]).position[:2]
-                                                       - track[k + 6][3][:2]))
-    assert np.mean(errors["imm"]) < 1.3 * np.mean(errors["kalman"])
-    out = preds["imm"].predict(track[-1][0] + 0.4)
+    e = prediction_errors(lambda t: 0.0, 4, lambda k, t: k >= 10)
+    assert e["imm"] < 1.3 * e["kalman"]
+    pred = imm()
+    track = swim(lambda t: 0.0, 40)
+    for t, p, y, *_ in track:
+        pred.update(t, p, y)
+    out = pred.predict(track[-1][0] + 0.4)
     assert out.covariance.shape == (3, 3) and np.all(np.linalg.eigvalsh(out.covariance) > 0)
-    assert out.covariance[0, 0] > preds["imm"].predict(track[-1][0]).covariance[0, 0]   # grows ahead
+    assert out.covariance[0, 0] > pred.predict(track[-1][0]).covariance[0, 0]   # grows ahead
