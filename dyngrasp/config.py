@@ -492,9 +492,6 @@ class GeometryTrainConfig(_Section):
     """`dyngrasp train geometry`: the recipe (configs/geometry_cpu.yaml is the default)."""
 
     data: DataFolders = Field(..., description="`dyngrasp data generate` folder(s).")
-    data_weights: list[PositiveFloat] | None = Field(None, description=(
-        "How often a step draws from each data folder, in their order (normalised); None: "
-        "every frame alike, so a folder counts by its size."))
     init: str | None = Field(None, description=(
         "Geometry weights to start from (fine-tuning on new data); None: from scratch."))
     out: str = Field("runs/geometry", description="Checkpoints and metrics.jsonl go here.")

@@ -95,10 +95,8 @@ class GeometryDataset:
         self.pool: list[PoolObject] = []
         self.scenes: list[Scene] = []
         self.frames: list[Frame] = []
-        self.folder_ends: list[int] = []   # frames[:folder_ends[k]] come from folders 0..k
         for root in roots:
             self._load_folder(root)
-            self.folder_ends.append(len(self.frames))
         p0 = self.pool[0]
         self.views, self.angles, self.depth_count = p0.scores.shape[1], p0.scores.shape[2], p0.scores.shape[3]
         self.depths = p0.depths
@@ -123,10 +121,6 @@ class GeometryDataset:
             self._load_scene(root / "scenes" / f"{s}.npz", offset)
         if len(self.frames) == frames:
             raise DyngraspError(f"{root}: no frames")
-
-    def folder_of(self, frames: np.ndarray) -> np.ndarray:
-        """The index of the folder each frame index came from."""
-        return np.searchsorted(self.folder_ends, np.asarray(frames), side="right")
 
     @staticmethod
     def _load_pool(path: Path) -> PoolObject:

@@ -19,7 +19,7 @@ import torch
 import torch.nn.functional as F
 
 from dyngrasp.config import GeometryTrainConfig
-from dyngrasp.exceptions import CheckpointError, ConfigError
+from dyngrasp.exceptions import CheckpointError
 from dyngrasp.learned.checkpoint import load_weights, resume_training, save_training_state, save_weights
 from dyngrasp.learned.dataset import Frame, GeometryDataset
 from dyngrasp.learned.network import GeometryNet, NetworkShape
@@ -72,21 +72,6 @@ def _total(losses: dict[str, torch.Tensor]) -> torch.Tensor:
     return sum(WEIGHTS[k] * v for k, v in losses.items())
 
 
-def _frame_sampler(cfg: GeometryTrainConfig, data: GeometryDataset, train_frames: np.ndarray):
-    """rng -> a training frame's index: uniform over frames, or a folder by `data_weights`
-    first and then one of its frames."""
-    if cfg.data_weights is None:
-        return lambda rng: int(train_frames[rng.integers(len(train_frames))])
-    folders = len(data.folder_ends)
-    if len(cfg.data_weights) != folders:
-        raise ConfigError(f"data_weights: {len(cfg.data_weights)} weights for {folders} data folders")
-    which = data.folder_of(train_frames)
-    by_folder = [train_frames[which == k] for k in range(folders)]
-    p = np.asarray(cfg.data_weights, float) * [len(b) > 0 for b in by_folder]
-    p /= p.sum()
-    return lambda rng: int((b := by_folder[rng.choice(folders, p=p)])[rng.integers(len(b))])
-
-
 def evaluate(net: GeometryNet, data: GeometryDataset, frames: list[int], seeds_n: int,
              camera: VirtualCamera) -> dict[str, float]:
     """Mean losses on frames (no augmentation, predicted views only)."""
@@ -126,7 +111,6 @@ def train(cfg: GeometryTrainConfig, progress: bool = True, export: Path | None =
     order = rng.permutation(len(data.frames))
     val = order[: min(cfg.validation_frames, len(order) - 1)].tolist()
     train_frames = order[len(val):]
-    draw = _frame_sampler(cfg, data, train_frames)
     last = out / "last.pt"
     step = resume_training(last, net, opt, sched, progress)
     if step:
@@ -137,7 +121,7 @@ def train(cfg: GeometryTrainConfig, progress: bool = True, export: Path | None =
     metrics: dict = {}
     net.train()
     while step < cfg.steps:
-        f = data.frames[draw(rng)]
+        f = data.frames[int(train_frames[rng.integers(len(train_frames))])]
         f = data.augmented(f, rng, cfg)
         losses = frame_losses(net, data, f, cfg.seeds, cfg.explore_view_p, rng, camera)
         loss = _total(losses)

@@ -93,23 +93,6 @@ def test_folders_load_as_one_set_each_with_its_own_pool(tiny_data, tmp_path):
         GeometryDataset([out, other])
 
 
-def test_data_weights_draw_each_folder_as_often_as_asked(tiny_data):
-    from dyngrasp.exceptions import ConfigError
-    from dyngrasp.learned.dataset import GeometryDataset
-    from dyngrasp.learned.train import _frame_sampler
-
-    out, _ = tiny_data
-    data = GeometryDataset([out, out, out])
-    frames = np.arange(len(data.frames))
-    draw = _frame_sampler(GeometryTrainConfig(data=[str(out)] * 3, data_weights=[3.0, 1.0, 0.0001]),
-                          data, frames)
-    rng = np.random.default_rng(0)
-    counts = np.bincount(data.folder_of([draw(rng) for _ in range(2000)]), minlength=3)
-    assert counts[0] / counts[1] == pytest.approx(3.0, rel=0.2) and counts[2] < 10
-    with pytest.raises(ConfigError, match="data_weights"):
-        _frame_sampler(GeometryTrainConfig(data=[str(out)] * 3, data_weights=[1.0]), data, frames)
-
-
 def test_view_maps_follow_the_object():
     """An object turned with the camera keeps its labels at the same templates: the map of
     the identity is the identity, and a turned object maps the turned templates back."""

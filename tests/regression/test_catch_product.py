@@ -17,7 +17,8 @@ pytestmark = pytest.mark.regression
 SEEDS = (0, 1, 2)
 FISH = 3
 TIME_LIMIT_S = 60.0
-# Measured 2026-12-22 (geometry_v3 + association_v2): 9/9 fish, 9 of 12 attempts.
+# Measured 2026-12-22 (geometry_v4 + association_v3, the 2F-85 at 150 mm/s): 9/9 fish, 9 of 13
+# attempts (geometry_v3 + association_v2 with the earlier 0.3 s gripper: 9/9, 9 of 12).
 MIN_ATTEMPTS = 6
 MIN_CATCHES = 6
 
