@@ -55,9 +55,10 @@ def test_status_reports_the_inputs_and_counters(cell):
     assert s["robot"] == "rizon4" and s["state"] in ("ready", "tracking", "grasping", "lifting", "transport")
     assert set(s["counters"]) >= {"attempts", "delivered", "missed", "tracks"}
     assert s["servo"]["ticks"] > 0
-    # Capture to command, on the robot's clock: at least the frame's age when it arrived.
-    f2c = s["inputs"]["perception"]["frame_to_command_ms_p95"]
-    assert f2c is not None and 0 < f2c < 1000
+    # Capture to command, on the robot's clock, once grasps have come in.
+    wait_until(lambda: (_status(client) or {}).get("inputs", {}).get("perception", {})
+               .get("frame_to_command_ms_p95") is not None, 30, "a frame used by a command")
+    assert 0 < client.status()["inputs"]["perception"]["frame_to_command_ms_p95"] < 1000
 
 
 def test_the_controller_tracks_and_attempts(cell):

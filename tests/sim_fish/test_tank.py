@@ -51,18 +51,24 @@ def test_arm_holds_the_ready_pose_with_gravity_compensation(cfg):
     tank.close()
 
 
-def test_gripper_closes_in_the_configured_time_and_force(cfg):
-    tank = FishTank(cfg, seed=0)
-    tank.gripper.close()
-    widths = []
-    for _ in range(400):
-        tank.step(1)
-        widths.append(tank.gripper.width)
-    t_closed = np.argmax(np.array(widths) < 0.002) * tank.dt_s
-    assert 0.25 <= t_closed <= 0.4
+def test_gripper_closes_at_the_configured_speed_and_force(cfg):
+    """The 2F-85 at 150 mm/s: the 85 mm stroke in 0.57 s; from a pre-shaped 4 cm, 0.27 s."""
+    for start, expect in ((None, 0.085 / 0.15), (0.04, 0.04 / 0.15)):
+        tank = FishTank(cfg, seed=0)
+        if start is not None:
+            tank.gripper.command_width(start)
+            tank.step(1000)
+        tank.gripper.close()
+        widths = []
+        for _ in range(1000):
+            tank.step(1)
+            widths.append(tank.gripper.width)
+        closed = np.array(widths) < 0.002
+        assert closed.any()
+        assert np.argmax(closed) * tank.dt_s == pytest.approx(expect, abs=0.06)
+        tank.close()
     ids = tank.gripper.act_ids
     assert np.allclose(tank.model.actuator_forcerange[ids], [[-20, 20]] * 2)
-    tank.close()
 
 
 @pytest.mark.parametrize("renderer", ["gl", "raycast"])
