@@ -5,7 +5,10 @@ Each perception result runs lines 6-25 (select or associate, buffer, predict, tr
 pre-grasp target); `step` runs at the servo rate and returns a `ControllerOutput` (goal, gripper
 command, state, what it tracks and predicts). What is tracked and predicted lives in
 `target_track.py` (the object measured in `target_estimate.py`), the poses and line 18's test
-in `grasp_poses.py`; `dyngrasp/cell.py` wires it to the servo.
+in `grasp_poses.py`; `dyngrasp/cell.py` wires it to the servo. `controller.strategy` sets the
+moment of the catch: `paper` (line 18's thresholds, the jaws closing from full opening) or
+`intercept` (pre-shaped jaws, line 18 also asking `capture.py` for a likely capture, and a
+descent that retreats when a new frame makes it unlikely); `docs/catching.md`.
 """
 
 from __future__ import annotations
