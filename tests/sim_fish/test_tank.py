@@ -204,3 +204,27 @@ def test_noise_drops_grazing_returns_and_keeps_frontal_ones():
     below[:60] = True                                           # under the water: 60% return
     under = noise.apply(frontal, K, below)
     assert 0.5 < (under[:60] == 0).mean() < 0.7 and (under[60:] == 0).mean() < 0.02
+
+
+def test_the_intercept_preset_filters_its_pre_shaped_fingers():
+    """Fingers pre-shaped to 6 cm stand inside the open fingers' self-filter boxes: the
+    intercept preset's boxes reach in that far (the wrist camera must not see its own fingers
+    as objects next to the target)."""
+    from dyngrasp.perception.cloud import cloud_from_rgbd, outside_boxes
+    from dyngrasp.presets import with_overrides
+    from robots.model import RobotModel
+
+    left = {}
+    for strategy in ("paper", "intercept"):
+        cfg = with_overrides(CellConfig(), strategy=strategy, count=0)
+        tank = FishTank(cfg, seed=0)
+        tank.gripper.command_width(0.06)
+        tank.step(1500)
+        f = tank.capture()
+        c = cloud_from_rgbd(f.rgb, f.depth, f.K, 0.1, 3.0)
+        near = c.points[:, 2] < 0.25          # the fingers, below the camera
+        keep = outside_boxes(c.points, RobotModel(cfg.robot).tcp_T_cam, cfg.perception.self_filter_tcp)
+        left[strategy] = int((near & keep).sum()), int(near.sum())
+        tank.close()
+    assert left["paper"][0] > 0.5 * left["paper"][1]        # the open fingers' boxes miss them
+    assert left["intercept"][0] < 0.05 * left["intercept"][1]
