@@ -13,8 +13,9 @@ import numpy as np
 from filterpy.kalman import IMMEstimator, KalmanFilter
 
 from dyngrasp.config import IMMConfig, KalmanConfig
-from dyngrasp.control.predictors import (XY_YAW, Prediction, extrapolate, measurement_noise,
-                                         process_noise, transition, unwrap_half_turn)
+from dyngrasp.control.predictors import (XY_YAW, OutlierGate, Prediction, extrapolate,
+                                         measurement_noise, process_noise, transition,
+                                         unwrap_half_turn)
 
 CRUISE, MANOEUVRE = 0, 1
 
@@ -35,8 +36,7 @@ class IMMPredictor:
         self._M = np.array([[1 - p, p], [p, 1 - p]])
         self.imm: IMMEstimator | None = None
         self.stamp_s = 0.0
-        self.gated_in_a_row = 0
-        self.rejected = 0
+        self.gate = OutlierGate(self.kcfg)
 
     @property
     def weights(self) -> np.ndarray:
@@ -45,7 +45,7 @@ class IMMPredictor:
 
     def reset(self) -> None:
         self.imm = None
-        self.gated_in_a_row = 0
+        self.gate.in_a_row = 0
 
     def _start(self, stamp_s: float, z: np.ndarray) -> None:
         filters = []
@@ -81,16 +81,12 @@ class IMMPredictor:
         z = np.append(np.asarray(position, dtype=float), yaw)
         R = measurement_noise(self.kcfg, yaw)
         H = imm.filters[0].H
-        y = z - H @ imm.x
-        if float(y @ np.linalg.solve(H @ imm.P @ H.T + R, y)) > self.kcfg.gate_chi2:
-            self.rejected += 1
-            self.gated_in_a_row += 1
-            if self.gated_in_a_row >= self.kcfg.max_gated:
-                self._start(stamp_s, z)   # the target really moved: trust the new evidence
-                self.gated_in_a_row = 0
-                return True
+        verdict = self.gate.check(z - H @ imm.x, H @ imm.P @ H.T + R)
+        if verdict == "restart":
+            self._start(stamp_s, z)   # the target really moved: trust the new evidence
+            return True
+        if verdict == "reject":
             return False
-        self.gated_in_a_row = 0
         for kf in imm.filters:
             kf.R = R
         imm.update(z)

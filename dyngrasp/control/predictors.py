@@ -87,13 +87,16 @@ class KalmanPredictor:
         self.order = 2 if self.cfg.model == "cv" else 3
         self.kf: KalmanFilter | None = None
         self.stamp_s = 0.0
-        self.gated_in_a_row = 0
-        self.rejected = 0
+        self.gate = OutlierGate(self.cfg)
         self.rejected_speeds = 0
+
+    @property
+    def rejected(self) -> int:
+        return self.gate.rejected
 
     def reset(self) -> None:
         self.kf = None
-        self.gated_in_a_row = 0
+        self.gate.in_a_row = 0
 
     def _start(self, stamp_s: float, z: np.ndarray) -> None:
         n = 4 * self.order
@@ -127,17 +130,12 @@ class KalmanPredictor:
         kf.predict(F=self._F(dt), Q=self._Q(dt))
         self.stamp_s = stamp_s
         kf.R = self._R(yaw)
-        y = z - kf.H @ kf.x
-        S = kf.H @ kf.P @ kf.H.T + kf.R
-        if float(y @ np.linalg.solve(S, y)) > self.cfg.gate_chi2:
-            self.rejected += 1
-            self.gated_in_a_row += 1
-            if self.gated_in_a_row >= self.cfg.max_gated:
-                self._start(stamp_s, z)  # the grasp really moved: trust the new evidence
-                self.gated_in_a_row = 0
-                return True
+        verdict = self.gate.check(z - kf.H @ kf.x, kf.H @ kf.P @ kf.H.T + kf.R)
+        if verdict == "restart":
+            self._start(stamp_s, z)  # the grasp really moved: trust the new evidence
+            return True
+        if verdict == "reject":
             return False
-        self.gated_in_a_row = 0
         kf.update(z)
         if speed is not None and self.cfg.speed_noise_mps is not None:
             self._update_speed(*speed)
@@ -168,6 +166,29 @@ class KalmanPredictor:
 
 
 XY_YAW = [0, 1, 3]   # the state's x, y and yaw
+
+
+class OutlierGate:
+    """Mahalanobis gating of (x, y, z, yaw) measurements, shared by the filters: a measurement
+    outside `gate_chi2` is rejected, and `max_gated` in a row mean the target really moved."""
+
+    def __init__(self, cfg: KalmanConfig):
+        self.cfg = cfg
+        self.in_a_row = 0
+        self.rejected = 0
+
+    def check(self, y: np.ndarray, S: np.ndarray) -> str:
+        """"accept", "reject" or "restart" (start the filter again on this measurement) for the
+        innovation y of covariance S."""
+        if float(y @ np.linalg.solve(S, y)) <= self.cfg.gate_chi2:
+            self.in_a_row = 0
+            return "accept"
+        self.rejected += 1
+        self.in_a_row += 1
+        if self.in_a_row >= self.cfg.max_gated:
+            self.in_a_row = 0
+            return "restart"
+        return "reject"
 
 
 def transition(order: int, dt: float) -> np.ndarray:
