@@ -2,74 +2,31 @@
 LIFTING -> TRANSPORT -> READY. It sees perception results and robot state only.
 
 Each perception result runs lines 6-25 (select or associate, buffer, predict, trigger or
-pre-grasp target); `step` runs at the servo rate and returns a `ControllerOutput` (goal, gripper
-command, state, what it tracks and predicts). What is tracked and predicted lives in
-`target_track.py` (the object measured in `target_estimate.py`), the poses and line 18's test
-in `grasp_poses.py`; `dyngrasp/cell.py` wires it to the servo. `controller.strategy` sets the
-moment of the catch: `paper` (line 18's thresholds, the jaws closing from full opening) or
-`intercept` (pre-shaped jaws, line 18 also asking `capture.py` for a likely capture, and a
-descent that retreats when a new frame makes it unlikely); `docs/catching.md`.
+pre-grasp target); `step` runs at the servo rate and returns a `ControllerOutput`. What is
+tracked and predicted lives in `target_track.py`, the poses and line 18's test in
+`grasp_poses.py`, the moment of the catch (`paper` or `intercept`) in `strategy.py`, the jaws'
+timing in `jaws.py`; `dyngrasp/cell.py` wires it to the servo.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from enum import Enum
 from typing import Callable
 
 import numpy as np
 
 from dyngrasp.config import ControllerConfig, GripperConfig
-from dyngrasp.control.capture import Body, Jaws, capture_probability
-from dyngrasp.control.grasp_poses import pregrasp_pose, trigger_reached
+from dyngrasp.control.grasp_poses import pregrasp_pose, trigger_reached, usable_grasps
+from dyngrasp.control.jaws import JawsCommand
+from dyngrasp.control.outputs import ControllerOutput, Event, MotionGoal, State
 from dyngrasp.control.predictors import Prediction, Predictor, unwrap_half_turn
 from dyngrasp.control.safety import WorkspaceBox
+from dyngrasp.control.strategy import make_strategy
 from dyngrasp.control.target_track import Observer, TargetTrack
 from dyngrasp.control.trackers import Tracker
 from dyngrasp.geometry import tool_yaw, top_down_R
 from dyngrasp.perception.base import PerceptionResult
 
 __all__ = ["ControllerOutput", "DynamicGraspController", "Event", "MotionGoal", "Observer", "State"]
-
-
-class State(Enum):
-    READY = "ready"
-    TRACKING = "tracking"
-    GRASPING = "grasping"
-    LIFTING = "lifting"
-    TRANSPORT = "transport"
-
-
-@dataclass(frozen=True)
-class Event:
-    """Something the controller did, for logs, status and the evaluation harness."""
-
-    kind: str  # track_started, lost, attempt_started, descent_aborted, gripper_closed, missed,
-    # released, aborted
-    time_s: float
-    data: dict = field(default_factory=dict)
-
-
-@dataclass(frozen=True)
-class MotionGoal:
-    """What the servo should follow now: TCP pose and twist (base frame)."""
-
-    base_T_tcp: np.ndarray
-    twist: np.ndarray
-
-
-@dataclass(frozen=True)
-class ControllerOutput:
-    """What one `step` decided (base frame): the goal to servo to, the gripper command on the
-    tick it changes ("close", "open", else None), the state, the tracked grasp and where the
-    predictor has it (None when not tracking), and the opening the jaws are commanded to (m)."""
-
-    goal: MotionGoal
-    gripper_action: str | None
-    state: State
-    target: np.ndarray | None
-    prediction: Prediction | None
-    gripper_width_m: float
 
 
 class DynamicGraspController:
@@ -90,15 +47,12 @@ class DynamicGraspController:
         self.state = State.READY
         self.goal = MotionGoal(base_T_ready.copy(), np.zeros(6))
         self.gripper_action: str | None = "open"
-        self.opening_m = gripper.max_width_m   # what the jaws are commanded to
-        self.capture_p: float | None = None    # intercept: the last capture chance worked out
+        self.jaws = JawsCommand(gripper)
+        self.capture_p: float | None = None    # the last capture chance the strategy worked out
         self._reset_track()
         self._neutral_yaw = tool_yaw(base_T_ready[:3, :3])
         self._tcp_now = base_T_ready.copy()   # the latest TCP pose the controller was given
         self._state_since = 0.0
-        self._closing = self._releasing = False
-        self._close_started_s = self._release_started_s = 0.0
-        self._close_from_m = gripper.max_width_m   # the opening a close started from
         # When the TCP got back to the ready pose after an attempt (None: not yet).
         self._ready_since_s: float | None = -np.inf
 
@@ -140,53 +94,35 @@ class DynamicGraspController:
         For the service: perception gone stale, robot restarted, `home` or `deactivate`."""
         if self.state in (State.GRASPING, State.LIFTING, State.TRANSPORT):
             self._emit("aborted", now_s, reason=reason, state=self.state.value)
-        self._closing = self._releasing = False
+        self.jaws.stop()
         self._go_ready(now_s, reason)
 
     def configure(self, cfg: ControllerConfig) -> None:
         """Swap in validated parameters (the tracker and predictor keep theirs)."""
         self.cfg = cfg
         self.track.cfg = self.track.estimator.cfg = cfg
-        self.intercept = cfg.strategy == "intercept"
+        self.strategy = make_strategy(cfg, self.gripper_cfg)
 
     @property
     def horizon_s(self) -> float:
         """Line 18 looks where the target will be when the pads meet it: the descent, and the
         jaws' travel from the opening commanded to the tracked grasp's width."""
-        return self.cfg.descend_time_s + self._contact_travel_s(self._tracking_opening())
-
-    def _contact_travel_s(self, from_m: float) -> float:
-        return self.gripper_cfg.travel_time_s(from_m, min(self.track.width, from_m))
+        return self.cfg.descend_time_s + self.jaws.travel_s(self._tracking_opening(), self.track.width)
 
     def _tracking_opening(self) -> float:
-        """intercept: the tracked grasp's width plus the margin; paper: the full stroke."""
-        full = self.gripper_cfg.max_width_m
-        if not self.intercept or self.target is None:
-            return full
-        return min(self.track.width + self.cfg.preshape_margin_m, full)
+        return self.strategy.opening_m(None if self.target is None else self.track.width)
 
     # --- perception (lines 6-25) ------------------------------------------------------------
-
-    def _usable(self, result: PerceptionResult):
-        """Grasps in the base frame that lie in the target region and approach from above, their
-        feature rows and their objects (base frame; None when perception reports none)."""
-        g, objects = result.grasps_in_base(), result.objects_in_base()
-        if len(g) == 0:
-            return g, result.features, objects
-        approach_z = g.rotation_matrices[:, 2, 0]
-        ok = approach_z <= -np.cos(np.radians(self.cfg.max_approach_tilt_deg))
-        ok &= self.region.inside(g.translations)
-        return g[ok], result.features[ok], None if objects is None else objects[ok]
 
     def on_perception(self, result: PerceptionResult, now_s: float,
                       base_T_tcp_now: np.ndarray) -> None:
         if self.state not in (State.READY, State.TRACKING, State.GRASPING):
             return
-        grasps, features, objects = self._usable(result)
+        grasps, features, objects = usable_grasps(result, self.region, self.cfg.max_approach_tilt_deg)
         stamp_s = result.stamp_ns * 1e-9
         self._tcp_now = base_T_tcp_now.copy()
         if self.state is State.GRASPING:
-            if self.intercept and not self._closing:
+            if self.strategy.watches_descent and not self.jaws.closing:
                 self._check_descent(grasps, features, objects, stamp_s, now_s)
                 return
             if not self.cfg.refine_while_grasping:
@@ -232,48 +168,30 @@ class DynamicGraspController:
         if not self.track.settled() or \
                 not trigger_reached(self.base_T_tcp_pred, base_T_tcp_now, self.cfg):
             return False
-        if self.intercept:
-            self.capture_p = self._capture_p(self.base_T_tcp_pred, self.prediction)
-            if self.capture_p < self.cfg.capture_fire_p:
-                return False
+        self.capture_p = self._capture_p(self.base_T_tcp_pred, self.prediction)
+        if not self.strategy.fires(self.capture_p):
+            return False
         self._enter(State.GRASPING, now_s)
         self._set_grasp_goal(now_s)
-        at_contact, now = self.prediction, self.predictor.predict(now_s)
         # What the controller believes, for the harness to score against the truth.
-        self._emit("attempt_started", now_s, track_started_s=self.track.started_s,
-                   target_xyz=self.target[:3, 3].tolist(),
-                   tcp_goal_xyz=self.goal.base_T_tcp[:3, 3].tolist(), capture_p=self.capture_p,
-                   estimate={"xy": now.position[:2].tolist(), "yaw": now.yaw,
-                             "velocity_xy": now.velocity[:2].tolist(), "seen_s": self.track.last_seen_s},
-                   contact={"xy": at_contact.position[:2].tolist(), "yaw": at_contact.yaw,
-                            "at_s": now_s + self._contact_delay_s(now_s)})
+        self._emit("attempt_started", now_s, tcp_goal_xyz=self.goal.base_T_tcp[:3, 3].tolist(),
+                   capture_p=self.capture_p,
+                   **self.track.belief(now_s, now_s + self._contact_delay_s(now_s)))
         return True
 
-    def _capture_p(self, base_T_tcp: np.ndarray, pred: Prediction) -> float:
-        """The chance that jaws at base_T_tcp, open at the tracking opening, capture the target
-        the predictor has at `pred`, with the measured spread of such predictions."""
-        cfg = self.cfg
-        u = np.array([np.cos(pred.yaw), np.sin(pred.yaw)])
-        B = np.column_stack([u, [-u[1], u[0]]])   # body axes -> base
-        cov = np.zeros((3, 3))
-        cov[:2, :2] = B @ np.diag([cfg.capture_sigma_along_m ** 2, cfg.capture_sigma_across_m ** 2]) @ B.T
-        cov[2, 2] = np.radians(cfg.capture_sigma_yaw_deg) ** 2
-        jaws = Jaws(base_T_tcp[:2, 3], tool_yaw(base_T_tcp[:3, :3]) + np.pi / 2,
-                    self._tracking_opening(), self.gripper_cfg.pad_length_m)
-        length = self.track.estimator.length_m or cfg.body_length_m
-        body = Body(pred.position[:2], pred.yaw, cov, length, self.track.width)
-        return capture_probability(jaws, body, cfg.capture_middle_fraction)
+    def _capture_p(self, base_T_tcp: np.ndarray, pred: Prediction) -> float | None:
+        return self.strategy.capture_p(base_T_tcp, pred, self.track.width, self.track.estimator.length_m)
 
     def _check_descent(self, grasps, features, objects, stamp_s: float, now_s: float) -> None:
-        """intercept, descending: measure on, and retreat to the pre-grasp without closing when
-        the committed jaws would no longer capture the target where it is now predicted."""
+        """Descending, for a strategy that watches it: measure on, and retreat to the
+        pre-grasp without closing when the committed jaws would no longer capture the target."""
         idx, expected = self.track.associate(grasps, features, stamp_s)
         if idx is None:
             return
         self.track.add(grasps, idx, stamp_s, objects, expected)
         pred = self.predictor.predict(now_s + self._contact_delay_s(now_s))
         self.capture_p = self._capture_p(self.goal.base_T_tcp, pred)
-        if self.capture_p >= self.cfg.capture_abort_p:
+        if not self.strategy.aborts(self.capture_p):
             return
         self._emit("descent_aborted", now_s, capture_p=self.capture_p)
         self._enter(State.TRACKING, now_s)
@@ -282,11 +200,12 @@ class DynamicGraspController:
     def _contact_delay_s(self, now_s: float) -> float:
         """From now until the pads meet the target, in a grasp: the rest of the descent, then
         the jaws' travel (or what is left of it once closing)."""
-        if self._closing:
-            return max(self._contact_travel_s(self._close_from_m) - (now_s - self._close_started_s), 0.0)
+        jaws, width = self.jaws, self.track.width
+        if jaws.closing:
+            return max(jaws.contact_s(width) - now_s, 0.0)
         # As if the jaws closed from the grasp's entry, half the descent on (the paper's lead).
         since = now_s - self._state_since if self.state is State.GRASPING else 0.0
-        return max(self._contact_travel_s(self.opening_m) - since, 0.0) + 0.5 * self.cfg.descend_time_s
+        return max(jaws.travel_s(jaws.opening_m, width) - since, 0.0) + 0.5 * self.cfg.descend_time_s
 
     def _coast(self, now_s: float) -> None:
         """Target briefly unseen: keep following its prediction, never trigger on it."""
@@ -331,17 +250,15 @@ class DynamicGraspController:
         if self.state is State.GRASPING:
             near = np.linalg.norm(base_T_tcp_now[:3, 3] - self.goal.base_T_tcp[:3, 3]) \
                 < cfg.close_distance_m
-            if (near or since >= cfg.close_delay_s) and not self._closing:
-                self._closing = True
+            if (near or since >= cfg.close_delay_s) and not self.jaws.closing:
+                self.jaws.close(now_s)
                 self.gripper_action = "close"
-                self._close_started_s, self._close_from_m = now_s, self.opening_m
-            if self._closing and now_s - self._close_started_s >= \
-                    self.gripper_cfg.travel_time_s(self._close_from_m, 0.0) + 0.1:
-                self._closing = False
+            if self.jaws.close_done(now_s):
+                self.jaws.stop()
                 self._emit("gripper_closed", now_s, width_m=gripper_width_m,
                            track_started_s=self.track.started_s,
-                           close_started_s=self._close_started_s,
-                           contact_s=self._close_started_s + self._contact_travel_s(self._close_from_m))
+                           close_started_s=self.jaws.close_started_s,
+                           contact_s=self.jaws.contact_s(self.track.width))
                 self._enter(State.LIFTING, now_s)
                 lift = base_T_tcp_now.copy()
                 lift[2, 3] = self.surface_z + cfg.lift_height_m
@@ -360,19 +277,15 @@ class DynamicGraspController:
                 self.goal = MotionGoal(drop, np.zeros(6))
         elif self.state is State.TRANSPORT:
             near = np.linalg.norm(base_T_tcp_now[:3, 3] - self.base_T_drop[:3, 3]) < 0.03
-            if (near or since > 4.0) and not self._releasing:
-                self._releasing = True
+            if (near or since > 4.0) and not self.jaws.releasing:
+                self.jaws.release(now_s)
                 self.gripper_action = "open"
-                self._release_started_s = now_s
-            if self._releasing and now_s - self._release_started_s > 0.4:
-                self._releasing = False
+            if self.jaws.release_done(now_s):
+                self.jaws.stop()
                 self._emit("released", now_s)
                 self._go_ready(now_s, "released")
-        if self.gripper_action == "close":
-            self.opening_m = 0.0
-        elif self.gripper_action == "open":
-            self.opening_m = self.gripper_cfg.max_width_m
-        elif self.state is State.TRACKING or (self.state is State.GRASPING and not self._closing):
-            self.opening_m = self._tracking_opening()
+        shaping = self.state is State.TRACKING or (self.state is State.GRASPING and not self.jaws.closing)
+        self.jaws.commanded(self.gripper_action,
+                            self._tracking_opening() if shaping else self.jaws.opening_m)
         return ControllerOutput(self.goal, self.gripper_action, self.state, self.target,
-                                self.prediction if self.target is not None else None, self.opening_m)
+                                self.prediction if self.target is not None else None, self.jaws.opening_m)

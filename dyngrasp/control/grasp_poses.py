@@ -1,5 +1,5 @@
-"""TCP poses of Algorithm 1, base frame: the pre-grasp, a levelled grasp, the wrist's yaw goal,
-and line 18's trigger test."""
+"""TCP poses of Algorithm 1, base frame: the grasps it may pick, the pre-grasp, a levelled
+grasp, the wrist's yaw goal, and line 18's trigger test."""
 
 from __future__ import annotations
 
@@ -7,7 +7,22 @@ import numpy as np
 
 from dyngrasp.config import ControllerConfig
 from dyngrasp.control.predictors import unwrap_half_turn
+from dyngrasp.control.safety import WorkspaceBox
 from dyngrasp.geometry import make_T, rotation_angle, tool_yaw, top_down_R, wrap_angle
+from dyngrasp.perception.base import PerceptionResult
+
+
+def usable_grasps(result: PerceptionResult, region: WorkspaceBox, max_tilt_deg: float):
+    """Grasps in the base frame that lie in the target region and approach within max_tilt_deg
+    of straight down, their feature rows and their objects (base frame; None when perception
+    reports none)."""
+    g, objects = result.grasps_in_base(), result.objects_in_base()
+    if len(g) == 0:
+        return g, result.features, objects
+    approach_z = g.rotation_matrices[:, 2, 0]
+    ok = approach_z <= -np.cos(np.radians(max_tilt_deg))
+    ok &= region.inside(g.translations)
+    return g[ok], result.features[ok], None if objects is None else objects[ok]
 
 
 def pregrasp_pose(base_T_tcp_grasp: np.ndarray, distance_m: float) -> np.ndarray:

@@ -130,6 +130,16 @@ class TargetTrack:
         tcp[:3, :3] = rot_z(yaw - tcp_yaw) @ tcp[:3, :3]
         return tcp
 
+    def belief(self, now_s: float, contact_s: float) -> dict[str, Any]:
+        """What the track holds now and the last prediction (for contact_s), as plain data: the
+        harness scores it against the truth."""
+        now, at_contact = self.predictor.predict(now_s), self.prediction
+        return {"track_started_s": self.started_s, "target_xyz": self.target[:3, 3].tolist(),
+                "estimate": {"xy": now.position[:2].tolist(), "yaw": now.yaw,
+                             "velocity_xy": now.velocity[:2].tolist(), "seen_s": self.last_seen_s},
+                "contact": {"xy": at_contact.position[:2].tolist(), "yaw": at_contact.yaw,
+                            "at_s": contact_s}}
+
     def twist(self) -> np.ndarray:
         """The last prediction's TCP twist (base frame): what the servo feeds forward."""
         p = self.prediction

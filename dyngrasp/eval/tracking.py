@@ -62,9 +62,7 @@ class TrackerScore:
 def _cell_for(cfg: CellConfig, tracker: str) -> CellConfig:
     name = "association" if tracker.startswith("association") else tracker
     cell = with_overrides(cfg, perception="learned", tracker=name)
-    gate = tracker == "association+gating"
-    ungated = {} if gate else {"lookalike_across_m": None, "lookalike_coast_s": None}
-    assoc = cell.controller.association.model_copy(update={"gate": gate, **ungated})
+    assoc = cell.controller.association.model_copy(update={"gate": tracker == "association+gating"})
     return cell.model_copy(update={"controller": cell.controller.model_copy(update={"association": assoc})})
 
 

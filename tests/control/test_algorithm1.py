@@ -423,8 +423,7 @@ def test_a_segment_cut_by_the_edge_of_view_is_centred_from_its_seen_end():
     cfg = PAPER.model_copy(update={"object_centre": True})
     c = make_ctrl(cfg)
     fed = []
-    update = c.predictor.update
-    c.predictor.update = lambda t, p, yaw, speed=None: fed.append(np.array(p)) or update(t, p, yaw, speed)
+    c.observers.append(lambda kind, d: kind == "measured" and fed.append(np.array(d["position"])))
     axis = np.array([1.0, 0.0, 0.0])
     grasps = np.array([[0.5, 0.0, -0.2]])
     whole = np.r_[0.5, 0.0, -0.19, axis, -0.05, 0.05, 0.0, 0.0]          # 10 cm, both ends seen
@@ -448,8 +447,7 @@ def test_the_tracked_objects_speed_comes_from_the_ends_seen_in_two_frames():
     cfg = PAPER.model_copy(update={"object_centre": True})
     c = make_ctrl(cfg)
     speeds = []
-    update = c.predictor.update
-    c.predictor.update = lambda t, p, yaw, speed=None: speeds.append(speed) or update(t, p, yaw, speed)
+    c.observers.append(lambda kind, d: kind == "measured" and speeds.append(d["speed"]))
     axis = np.array([1.0, 0.0, 0.0])
     grasps = np.array([[0.5, 0.0, -0.2]])
 
