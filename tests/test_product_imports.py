@@ -9,7 +9,8 @@ PRODUCT = ("dyngrasp.cell", "dyngrasp.presets", "dyngrasp.service.control_node",
            "dyngrasp.perception.factory", "dyngrasp.learned.detector",
            "dyngrasp.association.grasp_tracker", "dyngrasp.association.embedder",
            "dyngrasp.control.algorithm1", "dyngrasp.control.servo", "dyngrasp.control.trackers",
-           "dyngrasp.control.predictors", "dyngrasp.control.target_estimate")
+           "dyngrasp.control.predictors", "dyngrasp.control.target_estimate",
+           "dyngrasp.control.strategy", "dyngrasp.control.imm")
 
 
 def test_the_product_nodes_import_nothing_of_the_simulator_or_the_harness():
