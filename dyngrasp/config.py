@@ -335,7 +335,7 @@ class ControllerConfig(_Section):
         "The moment of the catch. paper: line 18 fires on its thresholds and the jaws close "
         "from full opening. intercept: while servoing the jaws open only to the tracked "
         "grasp's width plus preshape_margin_m; line 18 also needs the chance that the jaws "
-        "capture the target where it is predicted at contact (`control/capture.py`) to be at "
+        "capture the target where it is predicted at contact (`control/strategy.py`) to be at "
         "least capture_fire_p, and the descent retreats to the pre-grasp without closing (an "
         "aborted attempt) when a new frame drops it below capture_abort_p."))
     preshape_margin_m: float = Field(0.03, ge=0, le=0.085, description=(
