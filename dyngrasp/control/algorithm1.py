@@ -15,15 +15,15 @@ from typing import Callable
 import numpy as np
 
 from dyngrasp.config import ControllerConfig, GripperConfig
-from dyngrasp.control.grasp_poses import pregrasp_pose, trigger_reached, usable_grasps
+from dyngrasp.control.grasp_poses import approach_pose, drop_pose, trigger_reached, usable_grasps
 from dyngrasp.control.jaws import JawsCommand
 from dyngrasp.control.outputs import ControllerOutput, Event, MotionGoal, State
-from dyngrasp.control.predictors import Prediction, Predictor, unwrap_half_turn
+from dyngrasp.control.predictors import Prediction, Predictor
 from dyngrasp.control.safety import WorkspaceBox
 from dyngrasp.control.strategy import make_strategy
 from dyngrasp.control.target_track import Observer, TargetTrack
 from dyngrasp.control.trackers import Tracker
-from dyngrasp.geometry import tool_yaw, top_down_R
+from dyngrasp.geometry import tool_yaw
 from dyngrasp.perception.base import PerceptionResult
 
 __all__ = ["ControllerOutput", "DynamicGraspController", "Event", "MotionGoal", "Observer", "State"]
@@ -213,12 +213,7 @@ class DynamicGraspController:
         self._set_pregrasp_goal(self._predicted_tcp(now_s + self.horizon_s))
 
     def _set_pregrasp_goal(self, base_T_tcp_pred: np.ndarray) -> None:
-        goal = pregrasp_pose(base_T_tcp_pred, self.cfg.pregrasp_distance_m)
-        # Within the trigger's reach in xy the TCP comes down to the plain pre-grasp.
-        miss = max(float(np.linalg.norm(goal[:2, 3] - self._tcp_now[:2, 3]))
-                   - self.cfg.trigger_xy_distance_m, 0.0)
-        goal[2, 3] += min(self.cfg.approach_cone * miss, self.cfg.approach_cone_max_m)
-        self.goal = MotionGoal(goal, self.track.twist())
+        self.goal = MotionGoal(approach_pose(base_T_tcp_pred, self._tcp_now, self.cfg), self.track.twist())
 
     def _predicted_tcp(self, at_s: float) -> np.ndarray:
         return self.track.predicted_tcp(at_s, self._tcp_now, self._neutral_yaw)
@@ -270,11 +265,7 @@ class DynamicGraspController:
                 self._go_ready(now_s, "missed")
             elif base_T_tcp_now[2, 3] > self.goal.base_T_tcp[2, 3] - 0.01 or since > 2.0:
                 self._enter(State.TRANSPORT, now_s)
-                # Any yaw drops a fish: keep the wrist's (modulo a half turn) and save the turn.
-                drop = self.base_T_drop.copy()
-                yaw = unwrap_half_turn(tool_yaw(drop[:3, :3]), tool_yaw(base_T_tcp_now[:3, :3]))
-                drop[:3, :3] = top_down_R(yaw)
-                self.goal = MotionGoal(drop, np.zeros(6))
+                self.goal = MotionGoal(drop_pose(self.base_T_drop, base_T_tcp_now), np.zeros(6))
         elif self.state is State.TRANSPORT:
             near = np.linalg.norm(base_T_tcp_now[:3, 3] - self.base_T_drop[:3, 3]) < 0.03
             if (near or since > 4.0) and not self.jaws.releasing:

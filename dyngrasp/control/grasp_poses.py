@@ -1,5 +1,5 @@
-"""TCP poses of Algorithm 1, base frame: the grasps it may pick, the pre-grasp, a levelled
-grasp, the wrist's yaw goal, and line 18's trigger test."""
+"""TCP poses of Algorithm 1, base frame: the grasps it may pick, the pre-grasp and its
+approach, a levelled grasp, the wrist's yaw goal, the drop, and line 18's trigger test."""
 
 from __future__ import annotations
 
@@ -30,6 +30,25 @@ def pregrasp_pose(base_T_tcp_grasp: np.ndarray, distance_m: float) -> np.ndarray
     yaw = tool_yaw(base_T_tcp_grasp[:3, :3])
     p = base_T_tcp_grasp[:3, 3] - base_T_tcp_grasp[:3, 2] * distance_m
     return make_T(top_down_R(yaw), p)
+
+
+def approach_pose(base_T_tcp_pred: np.ndarray, base_T_tcp_now: np.ndarray,
+                  cfg: ControllerConfig) -> np.ndarray:
+    """The pre-grasp, raised in a cone over the target by the TCP's horizontal miss beyond
+    line 18's reach (`approach_cone`): a wrist camera keeps the target in view until over it."""
+    goal = pregrasp_pose(base_T_tcp_pred, cfg.pregrasp_distance_m)
+    miss = max(float(np.linalg.norm(goal[:2, 3] - base_T_tcp_now[:2, 3])) - cfg.trigger_xy_distance_m, 0.0)
+    goal[2, 3] += min(cfg.approach_cone * miss, cfg.approach_cone_max_m)
+    return goal
+
+
+def drop_pose(base_T_drop: np.ndarray, base_T_tcp_now: np.ndarray) -> np.ndarray:
+    """The drop pose at the wrist's yaw modulo a half turn: any yaw drops a fish, and the
+    wrist saves the turn."""
+    drop = base_T_drop.copy()
+    yaw = unwrap_half_turn(tool_yaw(drop[:3, :3]), tool_yaw(base_T_tcp_now[:3, :3]))
+    drop[:3, :3] = top_down_R(yaw)
+    return drop
 
 
 def level_grasp(base_T_grasp: np.ndarray) -> np.ndarray:
