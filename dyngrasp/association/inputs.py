@@ -6,7 +6,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from dyngrasp.grasp import GraspGroup
 from dyngrasp.learned.sampling import cylinder_groups
@@ -41,12 +40,12 @@ def pose_rows(grasps: GraspGroup) -> np.ndarray:
 
 
 def color_groups(points: np.ndarray, colors: np.ndarray, group_idx: np.ndarray,
-                 tree: cKDTree, grasps: GraspGroup, k: int) -> np.ndarray:
+                 grasps: GraspGroup, k: int) -> np.ndarray:
     """(M, k, 6) the paper's colour grouping: the k group-cloud points in a cylinder along each
     grasp's approach, their offsets in the grasp frame and their colours."""
     if len(grasps) == 0:
         return np.zeros((0, k, 6), np.float32)
     nb, local = cylinder_groups(points, group_idx, grasps.translations,
-                                grasps.rotation_matrices, k, tree)
+                                grasps.rotation_matrices, k)
     rgb = colors[group_idx[nb]].astype(np.float32)
     return np.concatenate([local, rgb], axis=2)

@@ -14,19 +14,16 @@ import matplotlib
 
 matplotlib.use("Agg")            # files only, never a display
 import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
 
 from dyngrasp.eval.referee import FAILURE_CAUSES, EpisodeResult  # noqa: E402
 
 MAX_ATTEMPT_PLOTS = 24
-
 
 def save_figure(fig, path: Path) -> str:
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
     return path.name
-
 
 def bar_chart(path: Path, labels, values, title: str, ylabel: str, colour: str = "tab:blue") -> str:
     fig, ax = plt.subplots(figsize=(6, 3))
@@ -35,7 +32,6 @@ def bar_chart(path: Path, labels, values, title: str, ylabel: str, colour: str =
     ax.set_ylabel(ylabel)
     ax.tick_params(axis="x", labelrotation=30)
     return save_figure(fig, path)
-
 
 def _attempt_plot(path: Path, ep: EpisodeResult, k: int) -> str:
     a = ep.attempts[k]
@@ -57,7 +53,6 @@ def _attempt_plot(path: Path, ep: EpisodeResult, k: int) -> str:
     ax.set_aspect("equal", adjustable="datalim")
     ax.legend(fontsize=7, loc="best")
     return save_figure(fig, path)
-
 
 def write_catch_report(out_dir: Path, summary: dict, episodes: list[EpisodeResult]) -> Path:
     """index.html and its PNGs in out_dir; returns the index path."""
@@ -102,7 +97,6 @@ def write_catch_report(out_dir: Path, summary: dict, episodes: list[EpisodeResul
     index = out_dir / "index.html"
     index.write_text(page)
     return index
-
 
 def fmt(v) -> str:
     return f"{v:.3f}" if isinstance(v, float) else str(v)

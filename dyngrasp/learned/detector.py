@@ -197,6 +197,6 @@ class LearnedDetector:
             gg, seed_rows, grasp_rows = gg[order], seed_rows[order], grasp_rows[order]
         t4 = time.perf_counter()
         self.last_timing_ms["collision_centering"] = 1e3 * (t4 - t3)
-        color = color_groups(points, colors, enc.group_idx, enc.group_tree, gg, k)
+        color = color_groups(points, colors, enc.group_idx, gg, k)
         self.last_timing_ms["association"] = 1e3 * (time.perf_counter() - t4)
         return gg, AssociationInputs(seed_rows, grasp_rows, color, pose_rows(gg))

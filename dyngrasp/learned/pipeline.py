@@ -8,7 +8,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
-from scipy.spatial import cKDTree
 
 from dyngrasp.labels.views import fibonacci_views
 from dyngrasp.learned.network import GeometryNet
@@ -25,7 +24,6 @@ class Encoded:
     objectness: torch.Tensor      # (N, 2) logits
     graspness: torch.Tensor       # (N,)
     group_idx: np.ndarray         # the group cloud, indices into points
-    group_tree: cKDTree
 
 
 def templates(views: int) -> np.ndarray:
@@ -38,7 +36,7 @@ def encode(net: GeometryNet, camera: VirtualCamera, points: np.ndarray, colors: 
     xyz = torch.from_numpy(np.ascontiguousarray(points, np.float32))
     feats, obj, gness = net.encode(torch.from_numpy(img)[None], torch.from_numpy(grid), xyz)
     gidx = group_cloud(points)
-    return Encoded(points, feats, obj, gness, gidx, cKDTree(points[gidx]))
+    return Encoded(points, feats, obj, gness, gidx)
 
 
 def grasp_head(net: GeometryNet, enc: Encoded, seeds: np.ndarray, approaches: np.ndarray):
@@ -47,7 +45,7 @@ def grasp_head(net: GeometryNet, enc: Encoded, seeds: np.ndarray, approaches: np
     features (M, 256) the association module reads."""
     frames = view_frames(approaches)
     nb, local = cylinder_groups(enc.points, enc.group_idx, enc.points[seeds], frames,
-                                net.shape.group_points, enc.group_tree)
+                                net.shape.group_points)
     group_feats = net.group_in(enc.feats[torch.from_numpy(enc.group_idx)])
     gf = group_feats[torch.from_numpy(nb.reshape(-1))].reshape(len(seeds), nb.shape[1], -1)
     scores, widths, stable, hidden = net.grasps_and_features(

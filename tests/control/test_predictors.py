@@ -70,7 +70,7 @@ def test_kalman_adapts_to_a_speed_change_faster_than_momentum():
 
 def test_kalman_handles_variable_frame_intervals():
     pred = KalmanPredictor()
-    t, x = 0.0, 0.4
+    t = 0.0
     stamps = np.cumsum(np.tile([0.02, 0.05, 0.1, 0.033], 10))
     for t in stamps:
         pred.update(float(t), np.array([0.4 + 0.1 * t, 0.0, -0.2]), 0.0)
