@@ -5,6 +5,7 @@ perception:
   learned:
     weights: weights/geometry_v4.pt   # any shape, any colour, floating or on a floor
     association_weights: null         # the association module is the tank's, on its weights
+    seeds: 1024                       # the paper's M: a pile has 10x a tank frame's points
     friction_check: true      # score x (1.1 - mu) on the observed points
     shadow_check: true        # no finger inside what the view shows only the top of
     half_turn_average: true   # a second network pass on the cloud turned half a turn

@@ -446,7 +446,10 @@ class LearnedDetectorConfig(_Section):
 
     weights: str = Field("weights/geometry_v4.pt", description=(
         "Checkpoint; a relative path is looked up from the working folder, then the repository."))
-    seeds: int = Field(1024, ge=1, le=8192, description="Graspable points sampled (paper: M = 1024).")
+    seeds: int = Field(512, ge=1, le=8192, description=(
+        "Graspable points sampled by farthest point sampling (the paper: M = 1024, over a "
+        "whole scene). A tank frame has ~1,000 points at 5 mm voxels, 850 of them graspable: "
+        "512 seeds still cover it and halve the grasp head; configs/bin_picking.yaml keeps 1024."))
     objectness_thresh: float = Field(0.5, ge=0, le=1)
     graspness_thresh: float = Field(0.03, ge=0, le=1, description=(
         "Of the network's graspness (0..1); GSNet's 0.1 leaves a fish in water without a "
