@@ -106,7 +106,7 @@ class TankConfig(_Section):
     fluid_density: float = Field(1000.0, ge=0)
     fluid_viscosity: float = Field(0.0009, ge=0)
     # The open pads reach 5 cm either side of the TCP: nearer a wall a finger meets the wall or
-    # a fish turning away from it (seeds 0-4, 8 fish: 0.02 gave 40/45 attempts, 0.06 40/42).
+    # a fish turning away from it.
     target_margin_m: float = Field(0.06, ge=0, description=(
         "The simulated cell's task region is the water volume shrunk by this at the walls."))
 
@@ -461,22 +461,16 @@ class LearnedDetectorConfig(_Section):
     friction_check: bool = Field(False, description=(
         "After post-processing, multiply each grasp's score by (1.1 - mu), mu its force-closure "
         "friction on the observed points (the analytic detector's test), and rank again; a grasp "
-        "that fails goes last. For picking from piles (top-1 80% -> 85% on 400 bins; on in "
-        "configs/bin_picking.yaml); off by default because fish tracking lost accuracy with it "
-        "(docs/history.md)."))
+        "that fails goes last. For picking from piles (on in configs/bin_picking.yaml)."))
     shadow_check: bool = Field(False, description=(
         "With collision detection, also drop grasps with a finger behind an observed point "
         "(along the camera's ray) that is not between the pads: inside a neighbour the single "
-        "view shows only the top of. For piles (with friction_check, top-1 +1 point on 400 bins); "
-        "on in configs/bin_picking.yaml; off by default because fish catching lost by it "
-        "(docs/history.md)."))
+        "view shows only the top of. For piles (on in configs/bin_picking.yaml)."))
     half_turn_average: bool = Field(False, description=(
         "Run the network a second time on the cloud turned half a turn about the optical axis "
         "and average the two passes' grasp scores, widths and stable scores (test-time "
-        "augmentation; the seeds, views and association features stay the first pass's). "
-        "With friction_check, top-1 85% -> 88% on 400 bins; costs one more network pass "
-        "(~18 ms a tank frame) and fish tracking lost by it, so it is on in "
-        "configs/bin_picking.yaml and off by default (docs/learned.md)."))
+        "augmentation; the seeds, views and association features stay the first pass's). One "
+        "more network pass a frame; on in configs/bin_picking.yaml."))
     threads: int = Field(2, ge=1, le=64, description="torch CPU threads.")
     association_weights: str | None = Field("weights/association_v3.pt", description=(
         "The temporal association module's checkpoint: its feature vectors become each "
