@@ -40,7 +40,7 @@ from dyngrasp.eval.objects import random_urdf_objects, training_objects
 from dyngrasp.geometry import make_T
 from dyngrasp.labels.object_labels import ObjectLabeler, ObjectLabels, cache_dir
 from dyngrasp.labels.scene_labels import SceneLabeler, SceneObject
-from dyngrasp.perception.cloud import (PointCloud, cloud_from_rgbd, crop, outside_boxes,
+from dyngrasp.perception.cloud import (PointCloud, cropped_cloud_from_rgbd, outside_boxes,
                                        voxel_downsample)
 
 DATA_VERSION = 1
@@ -84,11 +84,10 @@ def surface_cloud(cfg: CellConfig, frame, water_m: float, tcp_T_cam: np.ndarray)
     inside the walls less the hand's own fingers, voxelised, no sparse-outlier pass and no
     calibrated walls."""
     cam = cfg.robot.camera
-    cloud = cloud_from_rgbd(frame.rgb, frame.depth, frame.K, cam.min_range_m, cam.max_range_m,
-                            cfg.perception.max_pixels)
     sx, sy = BIN_SIZE_XY
     inner = (-sx / 2 + 0.01, sx / 2 - 0.01, -sy / 2 + 0.01, sy / 2 - 0.01, water_m - 0.01, 0.20)
-    cloud = crop(cloud, inner, frame.base_T_cam)
+    cloud = cropped_cloud_from_rgbd(frame.rgb, frame.depth, frame.K, inner, frame.base_T_cam,
+                                    cam.min_range_m, cam.max_range_m, cfg.perception.max_pixels)
     cloud = cloud.select(outside_boxes(cloud.points, tcp_T_cam, cfg.perception.self_filter_tcp))
     return voxel_downsample(cloud, cfg.perception.voxel_m)
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 from scipy.spatial import cKDTree
 
 from dyngrasp.exceptions import PerceptionInputError
@@ -46,14 +47,8 @@ def pixel_stride(height_px: int, width_px: int, max_pixels: int | None) -> int:
     return int(np.ceil(np.sqrt(height_px * width_px / max_pixels)))
 
 
-def cloud_from_rgbd(rgb: np.ndarray, depth: np.ndarray, K: np.ndarray,
-                    min_depth_m: float = 0.1, max_depth_m: float = 3.0,
-                    max_pixels: int | None = None) -> PointCloud:
-    """Camera-frame cloud of the valid pixels; 0, NaN, inf and out-of-range depths are dropped
-    and counted in `dropped` (keys: invalid, too_near, too_far). A frame of more than
-    max_pixels is read at a pixel stride (every s-th row and column): at working range a
-    640x480 pixel is ~1 mm, so a 5 mm voxel grid loses nothing and the cloud stage keeps the
-    cost of a small frame."""
+def _checked_frame(rgb, depth, K, max_pixels):
+    """The frame's arrays after the input checks, read at the pixel stride for max_pixels."""
     depth = np.asarray(depth)
     if depth.ndim != 2 or depth.size == 0:
         raise PerceptionInputError(f"depth must be a non-empty HxW image, got shape {depth.shape}")
@@ -64,19 +59,30 @@ def cloud_from_rgbd(rgb: np.ndarray, depth: np.ndarray, K: np.ndarray,
     K = np.asarray(K, dtype=np.float64)
     if K.shape != (3, 3) or not np.isfinite(K).all() or K[0, 0] <= 0 or K[1, 1] <= 0:
         raise PerceptionInputError("K must be finite 3x3 intrinsics with positive focal lengths")
+    rgb = np.asarray(rgb)
     s = pixel_stride(*depth.shape, max_pixels)
     if s > 1:
         # Pixel (s u', s v') of the frame is pixel (u', v') of the strided one.
-        depth, rgb = depth[::s, ::s], np.asarray(rgb)[::s, ::s]
+        depth, rgb = depth[::s, ::s], rgb[::s, ::s]
         K = K.copy()
         K[:2] /= s
-    d = depth.astype(np.float32, copy=False)
+    return rgb, depth.astype(np.float32, copy=False), K
+
+
+def cloud_from_rgbd(rgb: np.ndarray, depth: np.ndarray, K: np.ndarray,
+                    min_depth_m: float = 0.1, max_depth_m: float = 3.0,
+                    max_pixels: int | None = None) -> PointCloud:
+    """Camera-frame cloud of the valid pixels; 0, NaN, inf and out-of-range depths are dropped
+    and counted in `dropped` (keys: invalid, too_near, too_far). A frame of more than
+    max_pixels is read at a pixel stride (every s-th row and column): at working range a
+    640x480 pixel is ~1 mm, so a 5 mm voxel grid loses nothing and the cloud stage keeps the
+    cost of a small frame."""
+    rgb, d, K = _checked_frame(rgb, depth, K, max_pixels)
     finite = np.isfinite(d) & (d > 0)
     near = finite & (d < min_depth_m)
     far = finite & (d > max_depth_m)
     valid = finite & ~near & ~far
     pts = back_project(np.where(valid, d, 0.0).astype(np.float32), K)[valid]
-    rgb = np.asarray(rgb)
     colors = rgb[valid].astype(np.float32)
     if rgb.dtype == np.uint8:
         colors /= 255.0
@@ -84,11 +90,71 @@ def cloud_from_rgbd(rgb: np.ndarray, depth: np.ndarray, K: np.ndarray,
     return PointCloud(pts.astype(np.float32), colors, dropped)
 
 
+def cropped_cloud_from_rgbd(rgb: np.ndarray, depth: np.ndarray, K: np.ndarray,
+                            lims: tuple[float, float, float, float, float, float],
+                            frame_T_cam: np.ndarray, min_depth_m: float = 0.1,
+                            max_depth_m: float = 3.0, max_pixels: int | None = None) -> PointCloud:
+    """`crop(cloud_from_rgbd(...), lims, frame_T_cam)` in one pass over the pixels: the same
+    points, colours and counts (`outside_lims` added), without a cloud of the whole frame
+    (most of a wrist frame lies outside a workspace crop)."""
+    _check_lims(lims)
+    rgb, d, K = _checked_frame(rgb, depth, K, max_pixels)
+    T = np.asarray(frame_T_cam, np.float64)
+    pts, colors, counts = _project_crop(
+        d, np.ascontiguousarray(rgb), K[0, 0], K[1, 1], K[0, 2], K[1, 2], float(min_depth_m),
+        float(max_depth_m), np.ascontiguousarray(T[:3, :3], np.float32),
+        np.ascontiguousarray(T[:3, 3], np.float32), np.array(lims[0::2], np.float32),
+        np.array(lims[1::2], np.float32), rgb.dtype == np.uint8)
+    dropped = dict(zip(("invalid", "too_near", "too_far", "outside_lims"), (int(c) for c in counts)))
+    return PointCloud(pts, colors, dropped)
+
+
+@njit(cache=True)
+def _project_crop(d, rgb, fx, fy, cx, cy, dmin, dmax, R, t, lo, hi, scale):
+    # The arithmetic of back_project (double, rounded to single) and lims_mask (single).
+    h, w = d.shape
+    pts = np.empty((h * w, 3), np.float32)
+    colors = np.empty((h * w, 3), np.float32)
+    counts = np.zeros(4, np.int64)
+    n = 0
+    for v in range(h):
+        for u in range(w):
+            z = d[v, u]
+            if not (np.isfinite(z) and z > 0):
+                counts[0] += 1
+                continue
+            if z < dmin:
+                counts[1] += 1
+                continue
+            if z > dmax:
+                counts[2] += 1
+                continue
+            x = np.float32((np.float64(np.float32(u)) - cx) / fx * np.float64(z))
+            y = np.float32((np.float64(np.float32(v)) - cy) / fy * np.float64(z))
+            inside = True
+            for i in range(3):
+                q = x * R[i, 0] + y * R[i, 1] + z * R[i, 2] + t[i]
+                if not (q >= lo[i] and q <= hi[i]):
+                    inside = False
+            if not inside:
+                counts[3] += 1
+                continue
+            pts[n, 0], pts[n, 1], pts[n, 2] = x, y, z
+            for c in range(3):
+                colors[n, c] = np.float32(rgb[v, u, c]) / np.float32(255.0) if scale else np.float32(rgb[v, u, c])
+            n += 1
+    return pts[:n].copy(), colors[:n].copy(), counts
+
+
+def _check_lims(lims) -> None:
+    if len(lims) != 6 or any(lo >= hi for lo, hi in zip(lims[0::2], lims[1::2])):
+        raise PerceptionInputError(f"lims must be (xmin, xmax, ymin, ymax, zmin, zmax), got {lims}")
+
+
 def lims_mask(points: np.ndarray, lims, frame_T_cam: np.ndarray | None = None) -> np.ndarray:
     """(N,) True for the points inside lims = (xmin, xmax, ymin, ymax, zmin, zmax), stated in
     the frame that frame_T_cam maps to (the camera frame itself when None)."""
-    if len(lims) != 6 or any(lo >= hi for lo, hi in zip(lims[0::2], lims[1::2])):
-        raise PerceptionInputError(f"lims must be (xmin, xmax, ymin, ymax, zmin, zmax), got {lims}")
+    _check_lims(lims)
     lo = np.array(lims[0::2], dtype=np.float32)
     hi = np.array(lims[1::2], dtype=np.float32)
     p = points

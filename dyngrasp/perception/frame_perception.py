@@ -12,7 +12,7 @@ import numpy as np
 
 from dyngrasp.config import CameraConfig, PerceptionConfig
 from dyngrasp.perception.base import POSE_DIM, PerceptionResult
-from dyngrasp.perception.cloud import (PointCloud, cloud_from_rgbd, crop, outside_boxes,
+from dyngrasp.perception.cloud import (PointCloud, cropped_cloud_from_rgbd, outside_boxes,
                                        voxel_downsample)
 from dyngrasp.perception.detector import make_detector
 from dyngrasp.perception.frame import RGBDFrame
@@ -71,9 +71,9 @@ class FramePerception:
         return self._cloud(frame)[0]
 
     def _cloud(self, frame: RGBDFrame) -> tuple[PointCloud, int]:
-        cloud = cloud_from_rgbd(frame.rgb, frame.depth, frame.K, self.camera.min_range_m,
-                                self.camera.max_range_m, self.cfg.max_pixels)
-        cloud = crop(cloud, self.cfg.lims_base, frame.base_T_cam)
+        cloud = cropped_cloud_from_rgbd(frame.rgb, frame.depth, frame.K, self.cfg.lims_base,
+                                        frame.base_T_cam, self.camera.min_range_m,
+                                        self.camera.max_range_m, self.cfg.max_pixels)
         raw_points = len(cloud)
         cloud = cloud.select(outside_boxes(cloud.points, self.tcp_T_cam, self.cfg.self_filter_tcp))
         cloud = voxel_downsample(cloud, self.cfg.voxel_m)

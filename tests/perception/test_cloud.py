@@ -2,7 +2,8 @@ import numpy as np
 import pytest
 
 from dyngrasp.exceptions import PerceptionInputError
-from dyngrasp.perception.cloud import PointCloud, cloud_from_rgbd, crop, voxel_downsample
+from dyngrasp.perception.cloud import (PointCloud, cloud_from_rgbd, crop, cropped_cloud_from_rgbd,
+                                       voxel_downsample)
 
 K = np.array([[100.0, 0, 15.5], [0, 100.0, 11.5], [0, 0, 1]])
 
@@ -40,6 +41,26 @@ def test_malformed_input_says_what(bad):
         kw["K"] = np.eye(3) * np.nan
     with pytest.raises(PerceptionInputError, match={"empty": "depth", "rgb": "rgb", "K": "K"}[bad]):
         cloud_from_rgbd(**kw)
+
+
+@pytest.mark.parametrize("color_type, max_pixels", [(np.uint8, None), (np.float32, 200)])
+def test_the_one_pass_crop_is_the_crop_of_the_whole_cloud(color_type, max_pixels):
+    rng = np.random.default_rng(1)
+    rgb, depth = frame()
+    depth += rng.uniform(-0.2, 0.4, depth.shape).astype(np.float32)
+    depth[0, :4], depth[1, :3], depth[2, :2], depth[3, :5] = 0.0, np.nan, np.inf, 0.05
+    rgb = (rng.random(rgb.shape) * (255 if color_type == np.uint8 else 1)).astype(color_type)
+    base_T_cam = np.eye(4)
+    base_T_cam[:3, :3] = [[0, -1, 0], [-1, 0, 0], [0, 0, -1]]   # looking down
+    base_T_cam[:3, 3] = [0.4, 0.0, 0.3]
+    lims = (0.35, 0.45, -0.05, 0.05, -0.25, 0.0)
+    whole = crop(cloud_from_rgbd(rgb, depth, K, 0.1, 0.7, max_pixels), lims, base_T_cam)
+    one_pass = cropped_cloud_from_rgbd(rgb, depth, K, lims, base_T_cam, 0.1, 0.7, max_pixels)
+    assert 0 < len(one_pass) < depth.size
+    assert np.array_equal(whole.points, one_pass.points) and np.array_equal(whole.colors, one_pass.colors)
+    assert whole.dropped == one_pass.dropped
+    with pytest.raises(PerceptionInputError, match="lims"):
+        cropped_cloud_from_rgbd(rgb, depth, K, (1.0, 0.0, 0, 1, 0, 1), base_T_cam)
 
 
 def test_crop_in_another_frame_and_voxels():
