@@ -63,20 +63,23 @@ def cylinder_groups(points: np.ndarray, group_idx: np.ndarray, seeds: np.ndarray
     Of the 4k group points nearest the seed (within reach of the cylinder), those inside are
     taken every other one, so a group spans ~3 cm; an empty cylinder gives the nearest point
     at the seed's own place. The group clouds are small (hundreds of points): a direct scan
-    beats a k-d tree query (7 -> 1.9 ms for 512 seeds on a tank frame)."""
-    gp = np.ascontiguousarray(points[group_idx], np.float64)
-    nb, local = _cylinders(gp, np.ascontiguousarray(seeds, np.float64),
+    picks them faster than a k-d tree query (7 -> 1.9 ms for 512 seeds on a tank frame)."""
+    gp = points[group_idx]
+    nb, empty = _cylinders(np.ascontiguousarray(gp, np.float64), np.ascontiguousarray(seeds, np.float64),
                            np.ascontiguousarray(frames, np.float32), min(4 * k, len(gp)), k,
                            GROUP_RADIUS_M + GROUP_AHEAD_M, np.float32(GROUP_BEHIND_M),
                            np.float32(GROUP_AHEAD_M), np.float32(GROUP_RADIUS_M))
-    return nb, local
+    # The coordinates by numpy's own product, as the network was trained on them.
+    local = np.matmul((gp[nb] - seeds[:, None]).astype(np.float32), frames.astype(np.float32))
+    local[empty] = 0.0
+    return nb, (local / GROUP_RADIUS_M).astype(np.float32)
 
 
 @njit(cache=True)
 def _cylinders(gp, seeds, frames, kk, k, reach, behind, ahead, radius):
     M, n = seeds.shape[0], gp.shape[0]
     nb = np.zeros((M, k), np.int64)
-    local = np.zeros((M, k, 3), np.float32)
+    empty = np.ones(M, np.bool_)
     d2 = np.empty(n)               # the points within reach, nearest first (insertion sort:
     near = np.empty(n, np.int64)   # a few dozen a seed, no allocation per seed)
     reach2 = reach * reach
@@ -106,14 +109,12 @@ def _cylinders(gp, seeds, frames, kk, k, reach, behind, ahead, radius):
             if not (lx >= -behind and lx <= ahead and np.sqrt(ly * ly + lz * lz) <= radius):
                 continue
             if taken % 2 == 0 and taken // 2 < k:
-                q = taken // 2
-                nb[m, q] = j
-                local[m, q, 0], local[m, q, 1], local[m, q, 2] = lx / radius, ly / radius, lz / radius
+                nb[m, taken // 2] = j
             taken += 1
         if taken == 0:
             nb[m, :] = near[0]   # the nearest point, at the seed's own place
             continue
+        empty[m] = False
         for q in range((taken + 1) // 2, k):   # padded with the nearest inside
             nb[m, q] = nb[m, 0]
-            local[m, q, :] = local[m, 0, :]
-    return nb, local
+    return nb, empty
