@@ -45,7 +45,7 @@ class IMMPredictor:
 
     def reset(self) -> None:
         self.imm = None
-        self.gate.in_a_row = 0
+        self.gate.reset()
 
     def _start(self, stamp_s: float, z: np.ndarray) -> None:
         filters = []

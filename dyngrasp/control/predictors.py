@@ -96,7 +96,7 @@ class KalmanPredictor:
 
     def reset(self) -> None:
         self.kf = None
-        self.gate.in_a_row = 0
+        self.gate.reset()
 
     def _start(self, stamp_s: float, z: np.ndarray) -> None:
         n = 4 * self.order
@@ -176,6 +176,10 @@ class OutlierGate:
         self.cfg = cfg
         self.in_a_row = 0
         self.rejected = 0
+
+    def reset(self) -> None:
+        """A new track: no rejections in a row (the count over the run stays)."""
+        self.in_a_row = 0
 
     def check(self, y: np.ndarray, S: np.ndarray) -> str:
         """"accept", "reject" or "restart" (start the filter again on this measurement) for the

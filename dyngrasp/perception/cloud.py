@@ -77,17 +77,9 @@ def cloud_from_rgbd(rgb: np.ndarray, depth: np.ndarray, K: np.ndarray,
     max_pixels is read at a pixel stride (every s-th row and column): at working range a
     640x480 pixel is ~1 mm, so a 5 mm voxel grid loses nothing and the cloud stage keeps the
     cost of a small frame."""
-    rgb, d, K = _checked_frame(rgb, depth, K, max_pixels)
-    finite = np.isfinite(d) & (d > 0)
-    near = finite & (d < min_depth_m)
-    far = finite & (d > max_depth_m)
-    valid = finite & ~near & ~far
-    pts = back_project(np.where(valid, d, 0.0).astype(np.float32), K)[valid]
-    colors = rgb[valid].astype(np.float32)
-    if rgb.dtype == np.uint8:
-        colors /= 255.0
-    dropped = {"invalid": int((~finite).sum()), "too_near": int(near.sum()), "too_far": int(far.sum())}
-    return PointCloud(pts.astype(np.float32), colors, dropped)
+    cloud = _pixels_to_cloud(rgb, depth, K, min_depth_m, max_depth_m, max_pixels, None, None)
+    del cloud.dropped["outside_lims"]
+    return cloud
 
 
 def cropped_cloud_from_rgbd(rgb: np.ndarray, depth: np.ndarray, K: np.ndarray,
@@ -98,13 +90,22 @@ def cropped_cloud_from_rgbd(rgb: np.ndarray, depth: np.ndarray, K: np.ndarray,
     points, colours and counts (`outside_lims` added), without a cloud of the whole frame
     (most of a wrist frame lies outside a workspace crop)."""
     _check_lims(lims)
+    return _pixels_to_cloud(rgb, depth, K, min_depth_m, max_depth_m, max_pixels, lims, frame_T_cam)
+
+
+def _pixels_to_cloud(rgb, depth, K, min_depth_m, max_depth_m, max_pixels, lims, frame_T_cam) -> PointCloud:
+    """The valid pixels as a camera-frame cloud, those outside lims (in frame_T_cam's frame)
+    dropped; lims None: none dropped."""
     rgb, d, K = _checked_frame(rgb, depth, K, max_pixels)
-    T = np.asarray(frame_T_cam, np.float64)
+    if lims is None:
+        T, lo, hi = np.eye(4), np.full(3, -np.inf, np.float32), np.full(3, np.inf, np.float32)
+    else:
+        T = np.asarray(frame_T_cam, np.float64)
+        lo, hi = np.array(lims[0::2], np.float32), np.array(lims[1::2], np.float32)
     pts, colors, counts = _project_crop(
         d, np.ascontiguousarray(rgb), K[0, 0], K[1, 1], K[0, 2], K[1, 2], float(min_depth_m),
         float(max_depth_m), np.ascontiguousarray(T[:3, :3], np.float32),
-        np.ascontiguousarray(T[:3, 3], np.float32), np.array(lims[0::2], np.float32),
-        np.array(lims[1::2], np.float32), rgb.dtype == np.uint8)
+        np.ascontiguousarray(T[:3, 3], np.float32), lo, hi, rgb.dtype == np.uint8)
     dropped = dict(zip(("invalid", "too_near", "too_far", "outside_lims"), (int(c) for c in counts)))
     return PointCloud(pts, colors, dropped)
 
