@@ -49,8 +49,8 @@ class JawsCommand:
         self.closing = self.releasing = False
 
     def commanded(self, action: str | None, opening_m: float) -> None:
-        """After a tick: the opening the gripper was told, given that tick's action and the
-        opening the strategy wants otherwise (used only when nothing is under way)."""
+        """After a tick: the opening the gripper was told, "close" -> 0, "open" -> full,
+        no action -> opening_m (what the controller holds it at)."""
         if action == "close":
             self.opening_m = 0.0
         elif action == "open":
