@@ -162,7 +162,7 @@ def _eval_grasps(args: argparse.Namespace) -> int:
                         args.detector, args.per_scene, args.scale, clear=not args.top1_only,
                         in_water=args.in_water,
                         report_dir=Path(args.report) if args.report else None,
-                        protocol=args.protocol, colors=args.colors)
+                        protocol=args.protocol, colors=args.colors, rank=args.rank)
     result["config"] = str(config)
     if not args.json:
         result = {k: v for k, v in result.items() if k != "attempt_log"}
@@ -507,6 +507,9 @@ def build_parser() -> argparse.ArgumentParser:
                          "without a reachable grasp; paper: the paper's clear-the-bin, an "
                          "operator puts back what leaves the bin and moves objects off the "
                          "walls, ending at the tenth round without a grasp")
+    gr.add_argument("--rank", choices=["detector", "oracle"], default="detector",
+                    help="the order the hand tries the grasps in: the detector's, or the judge's "
+                         "on the true meshes (an oracle ceiling on the detector's own grasps)")
     gr.add_argument("--json", action="store_true", help="print one JSON object last")
     gr.set_defaults(func=_eval_grasps)
 

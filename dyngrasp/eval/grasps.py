@@ -58,6 +58,10 @@ class ClearProtocol:
 
 
 COLOR_MODES = ("random", "palette", "none")
+# Whose order the hand takes the detector's grasps in: the detector's, or (an `oracle`
+# ceiling, evaluation only) the judge's on the true meshes, which tells a ranking miss from
+# one that execution alone loses.
+RANKINGS = ("detector", "oracle")
 PROTOCOLS = {
     # Ours: walls and nobody to help; the bin ends at the first round without a grasp.
     "bin": ClearProtocol("bin", 2, 3, 1, False),
@@ -168,8 +172,9 @@ class BinScene:
     """One seeded bin scene, cleared attempt by attempt."""
 
     def __init__(self, cfg: CellConfig, objects: list[EvalObject], index: int, seed: int,
-                 detector: str, in_water: bool = False, colors: str = "random"):
-        self.cfg, self.objects, self.index = cfg, objects, index
+                 detector: str, in_water: bool = False, colors: str = "random",
+                 rank: str = "detector"):
+        self.cfg, self.objects, self.index, self.rank = cfg, objects, index, rank
         self.rng = np.random.default_rng([seed, index])
         look = Appearance.make("palette" if colors == "palette" else "random", len(objects), [seed, index])
         self.world = BinWorld(cfg, objects, self.rng, in_water, look)
@@ -195,6 +200,14 @@ class BinScene:
                 for i in inside]
         mu, held = GraspJudge(objs, self.environment, self.cfg.perception.gripper).judge(gg[:count])
         return mu, [self.objects[inside[h]].name if h >= 0 else None for h in held]
+
+    def judged_order(self, gg: GraspGroup) -> GraspGroup:
+        """The grasps in the judge's order (truth, evaluation only): those closing on an
+        object by their force-closure friction, lowest first, then the rest as they were."""
+        mu, held = self.judge_frame(gg, len(gg))
+        closes = np.array([h is not None for h in held]) & np.isfinite(mu)
+        key = np.where(closes, mu, np.inf)
+        return gg[np.argsort(key, kind="stable")]
 
     def executable(self, gg: GraspGroup) -> tuple[int, np.ndarray] | None:
         """The best grasp the hand can reach without its housing or camera hitting the bin,
@@ -232,6 +245,8 @@ class BinScene:
             if view is not None:
                 observe, frame = self.look(view)
             gg = self.perception.detect(frame, approach)
+            if self.rank == "oracle" and len(gg):
+                gg = self.judged_order(gg)
             pick = self.executable(gg) if len(gg) else None
             if pick is not None:
                 break
@@ -337,15 +352,18 @@ def make_objects(spec: str, count: int, seed: int, scale: float) -> list[EvalObj
 def run_grasps(cfg: CellConfig, objects: str = "procedural", scenes: int = 5, seed: int = 0,
                detector: str = "learned", per_scene: int = 6, scale: float = 1.0,
                clear: bool = True, show_progress: bool = True, in_water: bool = False,
-               report_dir: Path | None = None, protocol: str = "bin", colors: str = "random") -> dict:
+               report_dir: Path | None = None, protocol: str = "bin", colors: str = "random",
+               rank: str = "detector") -> dict:
     """Evaluate `detector` on `scenes` seeded bins cleared under `protocol` (PROTOCOLS); the
     result holds the issue's JSON keys. `colors`: objects, bin and table painted at random
     (`random`), in the first data sets' palette (`palette`), or random with no colours given
-    to the detector (`none`: geometry only)."""
+    to the detector (`none`: geometry only). `rank`: RANKINGS."""
     if detector not in DETECTORS:
         raise DyngraspError(f"--detector {detector!r}: one of {DETECTORS}")
     if colors not in COLOR_MODES:
         raise DyngraspError(f"--colors {colors!r}: one of {COLOR_MODES}")
+    if rank not in RANKINGS:
+        raise DyngraspError(f"--rank {rank!r}: one of {RANKINGS}")
     if protocol not in PROTOCOLS:
         raise DyngraspError(f"--protocol {protocol!r}: one of {tuple(PROTOCOLS)}")
     rules = PROTOCOLS[protocol]
@@ -363,7 +381,7 @@ def run_grasps(cfg: CellConfig, objects: str = "procedural", scenes: int = 5, se
                disable=None if show_progress else True)
     for s in bar:
         objs = make_objects(objects, per_scene, seed * 1000 + s, scale)
-        scene = BinScene(cfg, objs, s, seed, detector, in_water, colors)
+        scene = BinScene(cfg, objs, s, seed, detector, in_water, colors, rank)
         try:
             got = scene.clear(rules, rules.attempts_per_object * per_scene if clear else 1)
         finally:
@@ -387,7 +405,7 @@ def run_grasps(cfg: CellConfig, objects: str = "procedural", scenes: int = 5, se
     cogs = np.array([a.cog_distance_m for a in attempts], float)
     ks = precisions[0].keys() if precisions else ("1", "10", "50")
     result = {
-        "detector": detector, "object_source": objects, "colors": colors, "scenes": scenes,
+        "detector": detector, "rank": rank, "object_source": objects, "colors": colors, "scenes": scenes,
         "objects": total,
         "seed": seed, "in_water": in_water, "protocol": protocol, "attempts": n,
         "top1_success_rate": float(np.mean(firsts)),

@@ -105,6 +105,18 @@ def test_unknown_detector_and_protocol_are_refused():
         run_grasps(CellConfig(), protocol="plate", scenes=1)
     with pytest.raises(DyngraspError, match="--colors 'blue'"):
         run_grasps(CellConfig(), colors="blue", scenes=1)
+    with pytest.raises(DyngraspError, match="--rank 'truth'"):
+        run_grasps(CellConfig(), rank="truth", scenes=1)
+
+
+def test_the_oracle_ranking_executes_a_grasp_the_judge_passes():
+    """The detector's own grasps in the judge's order: the one executed closes on an object at
+    the lowest friction the hand can reach, so it passes the judge (mu <= 1)."""
+    out = run_grasps(CellConfig(), "procedural", scenes=2, seed=0, per_scene=3, show_progress=False,
+                     detector="analytic", clear=False, rank="oracle")
+    assert out["rank"] == "oracle" and out["attempts"] == 2
+    for a in out["attempt_log"]:
+        assert a["target"] is not None and a["true_mu"] is not None and a["true_mu"] <= 1.0
 
 
 def test_settle_steps_until_a_dropped_object_is_at_rest():
