@@ -32,6 +32,8 @@ SURFACE_TOP_M = (0.005, 0.025)           # with surface: how far each object's t
 # In water, every other object is neutrally buoyant (suspended, like the robot fish) and the
 # rest sink slowly to the floor; gravcomp is the fraction of gravity buoyancy cancels.
 IN_WATER_GRAVCOMP = (1.0, 0.85)
+# How far a placed hand must stay from the bin and the table (`hand_clear_of_bin`).
+HAND_CLEARANCE_M = 0.005
 # The TCP sits 0.14 m along the hand's z axis (rizon4.xml, site `tcp`).
 HAND_T_TCP = make_T(t=(0.0, 0.0, 0.14))
 
@@ -183,6 +185,9 @@ class BinWorld:
         hand_bodies = {b for b in range(m.nbody) if m.body_rootid[b] == m.body("hand").id}
         self._hand_geoms = {g for g in range(m.ngeom) if m.geom_bodyid[g] in hand_bodies}
         self.removed = [False] * len(objects)
+        self._finger_joints = [m.actuator_trnid[a, 0] for a in self._fingers]
+        self._probe = mujoco.MjData(m)   # hand placements are tried here, not in the scene
+        self._fixed_geoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] == 0 and m.geom_contype[g]]
         self.set_fingers(cfg.robot.gripper.max_width_m)
         self.camera = WristCamera(m, self.data, cfg.robot.camera, cfg.robot.camera_noise,
                                   water_z=self.water_m if in_water else -10.0, rng=rng)
@@ -315,23 +320,21 @@ class BinWorld:
         self.move_tcp(world_T_tcp, lifted, 0.8)
         self.step(0.4)
 
-    def hand_clear_of_bin(self, world_T_tcp: np.ndarray, margin_m: float = 0.005) -> bool:
-        """Whether the hand's boxes (housing, camera), placed with the TCP at world_T_tcp,
-        stay inside the bin's walls wherever they are below the walls' top."""
-        m = self.model
-        hand_T = world_T_tcp @ np.linalg.inv(HAND_T_TCP)
-        body = m.body("gripper").id
-        sx, sy = BIN_SIZE_XY
-        signs = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
-        for g in np.flatnonzero((m.geom_bodyid == body) & (m.geom_type == mujoco.mjtGeom.mjGEOM_BOX)):
-            R = Rotation.from_quat(m.geom_quat[g], scalar_first=True).as_matrix()
-            corners = m.geom_pos[g] + (signs * m.geom_size[g]) @ R.T
-            world = corners @ hand_T[:3, :3].T + hand_T[:3, 3]
-            low = world[:, 2] < BIN_WALL_HEIGHT + margin_m
-            outside = (np.abs(world[:, 0]) > sx / 2 - margin_m) | (np.abs(world[:, 1]) > sy / 2 - margin_m)
-            if (low & outside).any() or (world[:, 2] < margin_m).any():
-                return False
-        return True
+    def hand_clear_of_bin(self, world_T_tcp: np.ndarray, opening_m: float) -> bool:
+        """Whether the whole hand (housing, camera, fingers and pads at opening_m), with the
+        TCP at world_T_tcp, stays HAND_CLEARANCE_M clear of the bin's floor and walls and
+        the table: MuJoCo's signed distances, on a probe copy of the scene's state."""
+        m, d = self.model, self._probe
+        d.qpos[:] = self.data.qpos
+        hand = m.joint("hand")
+        T = world_T_tcp @ np.linalg.inv(HAND_T_TCP)
+        a = m.jnt_qposadr[hand.id]
+        d.qpos[a:a + 3], d.qpos[a + 3:a + 7] = T[:3, 3], _quat(T[:3, :3])
+        for j in self._finger_joints:
+            d.qpos[m.jnt_qposadr[j]] = np.clip(opening_m / 2, 0.0, 0.0425)
+        mujoco.mj_kinematics(m, d)
+        return all(mujoco.mj_geomDistance(m, d, h, f, HAND_CLEARANCE_M, None) >= HAND_CLEARANCE_M
+                   for h in self._hand_geoms for f in self._fixed_geoms)
 
     def finger_opening(self) -> float:
         """The commanded opening between the pads (m)."""

@@ -201,6 +201,12 @@ class BinScene:
         mu, held = GraspJudge(objs, self.environment, self.cfg.perception.gripper).judge(gg[:count])
         return mu, [self.objects[inside[h]].name if h >= 0 else None for h in held]
 
+    def opening(self, gg: GraspGroup, k: int) -> float:
+        """The jaws' opening for grasp k: its width plus a little, not fully open (the
+        collision check placed the pads there, and a fully open pad lands on whatever lies
+        beside a narrow grasp)."""
+        return min(float(gg.widths[k]) + OPEN_MARGIN_M, self.cfg.robot.gripper.max_width_m)
+
     def judged_order(self, gg: GraspGroup) -> GraspGroup:
         """The grasps in the judge's order (truth, evaluation only): those closing on an
         object by their force-closure friction, lowest first, then the rest as they were."""
@@ -215,13 +221,14 @@ class BinScene:
         turn about its approach: both turns are tried, the camera toward the bin centre first."""
         for k in range(len(gg)):
             goal = base_T_tcp_from_grasp(gg.poses()[k], float(gg.depths[k]))
+            opening = self.opening(gg, k)
             flipped = goal @ np.diag([-1.0, -1.0, 1.0, 1.0])
             # The wrist camera sits on the hand's -x side.
             turns = (goal, flipped) if -goal[:2, 0] @ -goal[:2, 3] >= 0 else (flipped, goal)
             for T in turns:
                 pre = T.copy()
                 pre[:3, 3] -= PREGRASP_M * T[:3, 2]
-                if self.world.hand_clear_of_bin(T) and self.world.hand_clear_of_bin(pre):
+                if self.world.hand_clear_of_bin(T, opening) and self.world.hand_clear_of_bin(pre, opening):
                     return k, T
         return None
 
@@ -264,9 +271,7 @@ class BinScene:
             if target else float("nan")
         pre = goal.copy()
         pre[:3, 3] -= PREGRASP_M * goal[:3, 2]
-        # Open to the grasp's width (plus a little), not fully: the collision check placed the
-        # pads there, and a fully open pad lands on whatever lies beside a narrow grasp.
-        w.set_fingers(min(float(gg.widths[k]) + OPEN_MARGIN_M, self.cfg.robot.gripper.max_width_m))
+        w.set_fingers(self.opening(gg, k))
         w.move_tcp(observe, pre, 0.6)
         w.move_tcp(pre, goal, 0.6)
         w.close_and_lift(goal, self.cfg.robot.gripper.travel_time_s(w.finger_opening(), 0.0), LIFT_M)

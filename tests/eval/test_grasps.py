@@ -5,7 +5,7 @@ import pytest
 import trimesh
 
 from dyngrasp.config import CellConfig
-from dyngrasp.eval.bin_world import BinWorld
+from dyngrasp.eval.bin_world import BIN_SIZE_XY, BinWorld
 from dyngrasp.eval.grasps import DOWN_R, run_grasps
 from dyngrasp.eval.objects import EvalObject, collision_parts, load_objects, procedural_objects
 from dyngrasp.exceptions import DyngraspError
@@ -117,6 +117,24 @@ def test_the_oracle_ranking_executes_a_grasp_the_judge_passes():
     assert out["rank"] == "oracle" and out["attempts"] == 2
     for a in out["attempt_log"]:
         assert a["target"] is not None and a["true_mu"] is not None and a["true_mu"] <= 1.0
+
+
+def test_a_hand_placement_counts_its_pads_and_every_edge_against_the_bin():
+    world = _world_with_a_box()
+    world.place(0, make_T(t=(-0.1, 0.0, 0.03)))
+    sx = BIN_SIZE_XY[0]
+    assert world.hand_clear_of_bin(make_T(DOWN_R, (0.0, 0.0, 0.30)), 0.085)
+    assert not world.hand_clear_of_bin(make_T(DOWN_R, (0.0, 0.0, 0.004)), 0.04)   # pads in the floor
+    # 1.5 cm from the wall, closing toward it: open 6 cm, a pad stands in the wall; closed, not.
+    along_x = DOWN_R @ np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    near_wall = make_T(along_x, (sx / 2 - 0.015, 0.0, 0.04))
+    assert not world.hand_clear_of_bin(near_wall, 0.06)
+    assert world.hand_clear_of_bin(near_wall, 0.0)
+    # A grasp leaning 26 deg (met in a bin, seed 5): no corner of the housing is in the
+    # wall, but an edge cuts the wall's top edge by 2 mm, and the pads stopped 3 cm short.
+    R = np.array([[0.8606, -0.2837, -0.4230], [-0.2569, -0.9589, 0.1203], [-0.4398, 0.0051, -0.8981]])
+    assert not world.hand_clear_of_bin(make_T(R, (0.0711, -0.0132, 0.0144)), 0.06)
+    world.close()
 
 
 def test_settle_steps_until_a_dropped_object_is_at_rest():
