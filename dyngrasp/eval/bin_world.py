@@ -32,7 +32,7 @@ SURFACE_TOP_M = (0.005, 0.025)           # with surface: how far each object's t
 # In water, every other object is neutrally buoyant (suspended, like the robot fish) and the
 # rest sink slowly to the floor; gravcomp is the fraction of gravity buoyancy cancels.
 IN_WATER_GRAVCOMP = (1.0, 0.85)
-# How far a placed hand must stay from the bin and the table (`hand_clear_of_bin`).
+# How far a placed hand's housing and camera stay from the bin and the table (`hand_clear_of_bin`).
 HAND_CLEARANCE_M = 0.005
 # The TCP sits 0.14 m along the hand's z axis (rizon4.xml, site `tcp`).
 HAND_T_TCP = make_T(t=(0.0, 0.0, 0.14))
@@ -187,6 +187,10 @@ class BinWorld:
         self.removed = [False] * len(objects)
         self._finger_joints = [m.actuator_trnid[a, 0] for a in self._fingers]
         self._probe = mujoco.MjData(m)   # hand placements are tried here, not in the scene
+        # The pads may touch the floor (they close along it on a flat object), not enter it.
+        pads = {m.body(f"finger_{side}").id for side in ("left", "right")}
+        self._clearance = {g: 0.0 if m.geom_bodyid[g] in pads else HAND_CLEARANCE_M
+                           for g in sorted(self._hand_geoms)}
         self._fixed_geoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] == 0 and m.geom_contype[g]]
         self.set_fingers(cfg.robot.gripper.max_width_m)
         self.camera = WristCamera(m, self.data, cfg.robot.camera, cfg.robot.camera_noise,
@@ -321,9 +325,10 @@ class BinWorld:
         self.step(0.4)
 
     def hand_clear_of_bin(self, world_T_tcp: np.ndarray, opening_m: float) -> bool:
-        """Whether the whole hand (housing, camera, fingers and pads at opening_m), with the
-        TCP at world_T_tcp, stays HAND_CLEARANCE_M clear of the bin's floor and walls and
-        the table: MuJoCo's signed distances, on a probe copy of the scene's state."""
+        """Whether the whole hand, with the TCP at world_T_tcp and the pads at opening_m,
+        stays out of the bin's floor and walls and the table: the housing and camera
+        HAND_CLEARANCE_M clear, the pads not inside. MuJoCo's signed distances, on a probe
+        copy of the scene's state."""
         m, d = self.model, self._probe
         d.qpos[:] = self.data.qpos
         hand = m.joint("hand")
@@ -333,8 +338,8 @@ class BinWorld:
         for j in self._finger_joints:
             d.qpos[m.jnt_qposadr[j]] = np.clip(opening_m / 2, 0.0, 0.0425)
         mujoco.mj_kinematics(m, d)
-        return all(mujoco.mj_geomDistance(m, d, h, f, HAND_CLEARANCE_M, None) >= HAND_CLEARANCE_M
-                   for h in self._hand_geoms for f in self._fixed_geoms)
+        return all(mujoco.mj_geomDistance(m, d, h, f, HAND_CLEARANCE_M, None) >= clear
+                   for h, clear in self._clearance.items() for f in self._fixed_geoms)
 
     def finger_opening(self) -> float:
         """The commanded opening between the pads (m)."""

@@ -124,7 +124,8 @@ def test_a_hand_placement_counts_its_pads_and_every_edge_against_the_bin():
     world.place(0, make_T(t=(-0.1, 0.0, 0.03)))
     sx = BIN_SIZE_XY[0]
     assert world.hand_clear_of_bin(make_T(DOWN_R, (0.0, 0.0, 0.30)), 0.085)
-    assert not world.hand_clear_of_bin(make_T(DOWN_R, (0.0, 0.0, 0.004)), 0.04)   # pads in the floor
+    assert not world.hand_clear_of_bin(make_T(DOWN_R, (0.0, 0.0, -0.003)), 0.04)   # pads in the floor
+    assert world.hand_clear_of_bin(make_T(DOWN_R, (0.0, 0.0, 0.001)), 0.04)   # on it
     # 1.5 cm from the wall, closing toward it: open 6 cm, a pad stands in the wall; closed, not.
     along_x = DOWN_R @ np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
     near_wall = make_T(along_x, (sx / 2 - 0.015, 0.0, 0.04))
