@@ -275,10 +275,14 @@ class BinWorld:
         return t
 
     def move_tcp(self, start: np.ndarray, goal: np.ndarray, seconds: float) -> None:
-        """Drive the hand target along a straight line (slerped rotation) from start to goal."""
+        """Drive the hand target along a straight line (slerped rotation) from start to goal,
+        starting and stopping smoothly (a quintic in time: zero speed and acceleration at both
+        ends), as an arm's trajectory does; a hand that stopped dead within a step shook
+        held objects out of the pads."""
         n = max(2, int(seconds / 0.01))
         slerp = Slerp([0, 1], Rotation.from_matrix([start[:3, :3], goal[:3, :3]]))
-        for s in np.linspace(0, 1, n):
+        t = np.linspace(0, 1, n)
+        for s in t ** 3 * (10 - 15 * t + 6 * t ** 2):
             T = make_T(slerp([s]).as_matrix()[0], (1 - s) * start[:3, 3] + s * goal[:3, 3])
             self.set_hand_target(T)
             self.step(0.01)

@@ -138,6 +138,17 @@ def test_a_hand_placement_counts_its_pads_and_every_edge_against_the_bin():
     world.close()
 
 
+def test_the_hand_starts_and_stops_smoothly():
+    world = _world_with_a_box()
+    seen = []
+    world.set_hand_target = lambda T: seen.append(T[:3, 3].copy())
+    world.move_tcp(make_T(DOWN_R, (0, 0, 0.2)), make_T(DOWN_R, (0, 0, 0.35)), 0.8)
+    steps = np.linalg.norm(np.diff(seen, axis=0), axis=1)
+    assert np.isclose(steps.sum(), 0.15) and np.allclose(seen[-1], (0, 0, 0.35))
+    assert steps[0] < 0.02 * steps.max() and steps[-1] < 0.02 * steps.max()   # no dead stop
+    world.close()
+
+
 def test_settle_steps_until_a_dropped_object_is_at_rest():
     world = _world_with_a_box()
     world.place(0, make_T(t=(0, 0, 0.15)))
