@@ -340,7 +340,7 @@ class BinWorld:
         a = m.jnt_qposadr[hand.id]
         d.qpos[a:a + 3], d.qpos[a + 3:a + 7] = T[:3, 3], _quat(T[:3, :3])
         for j in self._finger_joints:
-            d.qpos[m.jnt_qposadr[j]] = np.clip(opening_m / 2, 0.0, 0.0425)
+            d.qpos[m.jnt_qposadr[j]] = np.clip(opening_m / 2, *m.jnt_range[j])
         mujoco.mj_kinematics(m, d)
         return all(mujoco.mj_geomDistance(m, d, h, f, HAND_CLEARANCE_M, None) >= clear
                    for h, clear in self._clearance.items() for f in self._fixed_geoms)
