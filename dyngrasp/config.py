@@ -675,6 +675,12 @@ class CpuBudgetConfig(_Section):
     perception_batch: bool = Field(True, description=(
         "Perception under SCHED_BATCH: the kernel treats it as a CPU-bound batch job and lets "
         "the controller's wake-ups preempt it."))
+    affinity: dict[Literal["control", "sim", "perceive"], list[int]] = Field(
+        default_factory=lambda: {"control": [1], "sim": [0]}, description=(
+            "CPUs each process may run on, by role; a role not named runs anywhere ({}: all "
+            "anywhere). The default keeps the controller's and the robot process's wake-ups "
+            "off each other's CPU and lets perception take what is left of both. A CPU the "
+            "machine lacks is said and the process runs anywhere."))
 
 
 class ServiceConfig(_Section):

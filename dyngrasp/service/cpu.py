@@ -21,7 +21,17 @@ def apply_cpu_budget(role: str, cfg: CpuBudgetConfig) -> dict:
         got["policy"] = _policy(role, "SCHED_FIFO", cfg.realtime_priority)
     elif role == "perceive" and cfg.perception_batch:
         got["policy"] = _policy(role, "SCHED_BATCH", 0)
+    if role in cfg.affinity:
+        got["cpus"] = _affinity(role, cfg.affinity[role])
     return got
+
+
+def _affinity(role: str, cpus: list[int]) -> list[int]:
+    try:
+        os.sched_setaffinity(0, cpus)
+    except (OSError, ValueError) as err:
+        progress(f"{role}: CPU affinity {cpus} refused ({err}); running anywhere")
+    return sorted(os.sched_getaffinity(0))
 
 
 def _nice(role: str, value: int) -> int:

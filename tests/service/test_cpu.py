@@ -35,3 +35,11 @@ def test_the_controller_asks_for_real_time_and_says_when_refused():
 def test_a_refused_niceness_is_said_and_left():
     got = _in_child("control", control_nice=-5)
     assert got["now_nice"] == 0 and "not permitted" in got["stderr"]
+
+
+def test_a_role_is_pinned_to_its_cpus_and_an_impossible_set_is_said():
+    got = _in_child("control", affinity={"control": [0]})
+    assert got["cpus"] == [0]
+    got = _in_child("sim", affinity={"sim": [4096]})
+    assert "CPU affinity [4096] refused" in got["stderr"] and got["cpus"] == sorted(os.sched_getaffinity(0))
+    assert "cpus" not in _in_child("perceive", affinity={"sim": [0]})
