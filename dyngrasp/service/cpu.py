@@ -1,6 +1,7 @@
 """The cell's CPU budget, with what the OS offers: the controller and the robot process first
-(niceness below 0, SCHED_FIFO where permitted), perception after them (niceness, SCHED_BATCH)
-and working on the newest frame only (its inbox keeps one). Refusals are said, never fatal."""
+(niceness below 0, SCHED_FIFO where permitted, each on a CPU of its own), perception after them
+(niceness, SCHED_BATCH) and working on the newest frame only (its inbox keeps one). Refusals
+are said, never fatal."""
 
 from __future__ import annotations
 
