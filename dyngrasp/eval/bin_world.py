@@ -55,6 +55,13 @@ def _quat(R: np.ndarray) -> np.ndarray:
     return Rotation.from_matrix(R).as_quat(scalar_first=True)
 
 
+def _place_free_joint(m: mujoco.MjModel, d: mujoco.MjData, joint: int, world_T_body: np.ndarray) -> None:
+    """Free joint `joint`'s position and orientation in d.qpos at a pose."""
+    a = m.jnt_qposadr[joint]
+    d.qpos[a:a + 3] = world_T_body[:3, 3]
+    d.qpos[a + 3:a + 7] = _quat(world_T_body[:3, :3])
+
+
 def _mesh_xml(name: str, mesh: trimesh.Trimesh) -> str:
     v = " ".join(f"{x:.6f}" for x in np.asarray(mesh.vertices).ravel())
     f = " ".join(str(i) for i in np.asarray(mesh.faces).ravel())
@@ -186,6 +193,7 @@ class BinWorld:
         self._hand_geoms = {g for g in range(m.ngeom) if m.geom_bodyid[g] in hand_bodies}
         self.removed = [False] * len(objects)
         self._finger_joints = [m.actuator_trnid[a, 0] for a in self._fingers]
+        self._hand_joint = m.joint("hand").id
         self._probe = mujoco.MjData(m)   # hand placements are tried here, not in the scene
         # The pads may touch the floor (they close along it on a flat object), not enter it.
         pads = {m.body(f"finger_{side}").id for side in ("left", "right")}
@@ -243,9 +251,8 @@ class BinWorld:
     def _set_free_body(self, joint: str, world_T_body: np.ndarray) -> None:
         """A free body at a pose, at rest."""
         j = self.model.joint(joint).id
-        a, v = self.model.jnt_qposadr[j], self.model.jnt_dofadr[j]
-        self.data.qpos[a:a + 3] = world_T_body[:3, 3]
-        self.data.qpos[a + 3:a + 7] = _quat(world_T_body[:3, :3])
+        _place_free_joint(self.model, self.data, j, world_T_body)
+        v = self.model.jnt_dofadr[j]
         self.data.qvel[v:v + 6] = 0.0
         mujoco.mj_forward(self.model, self.data)
 
@@ -335,10 +342,7 @@ class BinWorld:
         copy of the scene's state."""
         m, d = self.model, self._probe
         d.qpos[:] = self.data.qpos
-        hand = m.joint("hand")
-        T = world_T_tcp @ np.linalg.inv(HAND_T_TCP)
-        a = m.jnt_qposadr[hand.id]
-        d.qpos[a:a + 3], d.qpos[a + 3:a + 7] = T[:3, 3], _quat(T[:3, :3])
+        _place_free_joint(m, d, self._hand_joint, world_T_tcp @ np.linalg.inv(HAND_T_TCP))
         for j in self._finger_joints:
             d.qpos[m.jnt_qposadr[j]] = np.clip(opening_m / 2, *m.jnt_range[j])
         mujoco.mj_kinematics(m, d)

@@ -216,8 +216,8 @@ class BinScene:
         return gg[np.argsort(key, kind="stable")]
 
     def executable(self, gg: GraspGroup) -> tuple[int, np.ndarray] | None:
-        """The best grasp the hand can reach without its housing or camera hitting the bin,
-        and its TCP pose; None when there is none. A parallel grasp is the same turned half a
+        """The best grasp the hand can reach without any part of it (pads at the grasp's
+        opening, housing, camera) in the bin, and its TCP pose; None when there is none. A parallel grasp is the same turned half a
         turn about its approach: both turns are tried, the camera toward the bin centre first."""
         for k in range(len(gg)):
             goal = base_T_tcp_from_grasp(gg.poses()[k], float(gg.depths[k]))
