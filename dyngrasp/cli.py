@@ -226,6 +226,10 @@ def _sim(args: argparse.Namespace) -> int:
     from dyngrasp.service.sim_node import SimNode
 
     cfg = _cell(args)
+    if args.no_realtime:
+        # A loop that never sleeps must not hold a CPU at real-time priority.
+        cpu = cfg.service.cpu.model_copy(update={"realtime_priority": None})
+        cfg = cfg.model_copy(update={"service": cfg.service.model_copy(update={"cpu": cpu})})
 
     def run(node: SimNode):
         if args.wait_for:

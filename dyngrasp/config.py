@@ -662,16 +662,18 @@ class TlsConfig(_Section):
 class CpuBudgetConfig(_Section):
     """Who gets the CPU first: the controller and the robot process, then perception."""
 
-    realtime_priority: int | None = Field(None, ge=1, le=99, description=(
+    realtime_priority: int | None = Field(20, ge=2, le=99, description=(
         "SCHED_FIFO priority for the controller and robot processes, where the OS permits it "
-        "(root or CAP_SYS_NICE; else a message and the normal scheduler). None: not asked for."))
+        "(root, CAP_SYS_NICE or an rtprio limit; else a message and the normal scheduler); the "
+        "robot process's renderer runs 10 levels below its physics. None: not asked for."))
     control_nice: int = Field(-5, ge=-20, le=19, description=(
         "Niceness of the controller and robot processes (below 0 needs permission; refused: "
         "said, and left at 0)."))
-    perception_nice: int = Field(0, ge=0, le=19, description=(
-        "Niceness of the perception process. Above 0 it also yields to every other job on the "
-        "machine (a CPU hog beside the cell starved it of frames): 0 keeps it level with them, "
-        "below the controller."))
+    perception_nice: int = Field(-5, ge=-20, le=19, description=(
+        "Niceness of the perception process. Below 0 it goes before the other jobs on the "
+        "machine (at 0 a CPU hog beside the cell took half its frames), and stays below the "
+        "controller and robot process while they run at real-time priority; without that, "
+        "keep it above `control_nice`."))
     perception_batch: bool = Field(True, description=(
         "Perception under SCHED_BATCH: the kernel treats it as a CPU-bound batch job and lets "
         "the controller's wake-ups preempt it."))

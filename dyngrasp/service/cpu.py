@@ -1,7 +1,8 @@
 """The cell's CPU budget, with what the OS offers: the controller and the robot process first
-(niceness below 0, SCHED_FIFO where permitted, each on a CPU of its own), perception after them
-(niceness, SCHED_BATCH) and working on the newest frame only (its inbox keeps one). Refusals
-are said, never fatal."""
+(SCHED_FIFO where permitted, niceness below 0, each on a CPU of its own; the robot process's
+renderer a few real-time levels below its physics), perception after them (niceness,
+SCHED_BATCH) and working on the newest frame only (its inbox keeps one), every other job on
+the machine after perception. Refusals are said, never fatal."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from dyngrasp.config import CpuBudgetConfig
 from dyngrasp.output import progress
 
 FIRST = ("control", "sim")
+BULK_LEVELS = 10   # real-time levels a bulk thread sits below its process
 
 
 def apply_cpu_budget(role: str, cfg: CpuBudgetConfig) -> dict:
@@ -58,3 +60,20 @@ def _policy(role: str, name: str, priority: int) -> str:
         progress(f"{role}: {name} refused ({err.strerror or err}); normal scheduling "
                  "(real-time priority needs root or CAP_SYS_NICE and an rtprio limit)")
         return "SCHED_OTHER"
+
+
+
+def as_bulk_thread() -> None:
+    """Put the calling thread (Linux keeps a policy per thread) below its process's other
+    threads: a real-time process's bulk thread (the renderer) goes 10 real-time levels down,
+    still above every normal process, so that no normal process can hold it while it holds the
+    interpreter lock its loop needs; elsewhere it goes to SCHED_BATCH."""
+    fifo, batch = getattr(os, "SCHED_FIFO", None), getattr(os, "SCHED_BATCH", None)
+    try:
+        if fifo is not None and os.sched_getscheduler(0) == fifo:
+            prio = os.sched_getparam(0).sched_priority
+            os.sched_setscheduler(0, fifo, os.sched_param(max(1, prio - BULK_LEVELS)))
+        elif batch is not None:
+            os.sched_setscheduler(0, batch, os.sched_param(0))
+    except OSError as err:   # lowering one's own priority is always permitted; still, say it
+        progress(f"a bulk thread kept its scheduling ({err})")

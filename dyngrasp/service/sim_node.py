@@ -25,6 +25,7 @@ from dyngrasp.config import CellConfig
 from dyngrasp.eval.catch import aggregate
 from dyngrasp.eval.referee import Referee
 from dyngrasp.output import progress
+from dyngrasp.service.cpu import as_bulk_thread
 from dyngrasp.exceptions import DyngraspError, MessageError
 from dyngrasp.service import messages as msg
 from dyngrasp.service.keys import CellKeys
@@ -65,6 +66,9 @@ class FrameWorker:
         self._go.set()
 
     def _run(self) -> None:
+        # A render is bulk work: at the physics loop's real-time priority it would hold the
+        # loop's CPU (and Zenoh's sender) for a whole frame.
+        as_bulk_thread()
         cfg = self.tank.cfg
         camera = WristCamera(self.tank.model, self.snapshot, cfg.robot.camera, cfg.robot.camera_noise,
                              cfg.sim.tank.water_z, np.random.default_rng(self.tank.seed))
@@ -113,7 +117,7 @@ class SimNode:
                       s.declare_subscriber(k.events, self._on_event)]
         self._pub_state = s.declare_publisher(k.robot_state, encoding=msg.RobotState.encoding(),
                                               congestion_control=zenoh.CongestionControl.DROP,
-                                              express=True)
+                                              express=True, priority=zenoh.Priority.REAL_TIME)
         self._pub_rgbd = s.declare_publisher(k.rgbd, encoding=msg.RgbdFrame.encoding(),
                                              congestion_control=zenoh.CongestionControl.DROP)
         self._pub_truth = s.declare_publisher(k.truth, encoding=JSON)

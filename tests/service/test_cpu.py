@@ -43,3 +43,45 @@ def test_a_role_is_pinned_to_its_cpus_and_an_impossible_set_is_said():
     got = _in_child("sim", affinity={"sim": [4096]})
     assert "CPU affinity [4096] refused" in got["stderr"] and got["cpus"] == sorted(os.sched_getaffinity(0))
     assert "cpus" not in _in_child("perceive", affinity={"sim": [0]})
+
+
+def _bulk_thread_in_child(realtime_priority: int | None) -> dict:
+    """The scheduling a thread started after the budget has, before and after as_bulk_thread."""
+    code = ("import json, os, threading\n"
+            "from dyngrasp.config import CpuBudgetConfig\n"
+            "from dyngrasp.service.cpu import apply_cpu_budget, as_bulk_thread\n"
+            f"got = apply_cpu_budget('sim', CpuBudgetConfig(realtime_priority={realtime_priority!r}, "
+            "control_nice=0, affinity={}))\n"
+            "seen = {}\n"
+            "def bulk():\n"
+            "    seen['before'] = os.sched_getscheduler(0)\n"
+            "    as_bulk_thread()\n"
+            "    seen['after'] = os.sched_getscheduler(0)\n"
+            "    seen['prio'] = os.sched_getparam(0).sched_priority\n"
+            "t = threading.Thread(target=bulk); t.start(); t.join()\n"
+            "print(json.dumps({**got, **seen, 'main': os.sched_getscheduler(0), "
+            "'main_prio': os.sched_getparam(0).sched_priority}))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def test_a_bulk_thread_goes_below_its_real_time_process_and_the_loop_keeps_its_priority():
+    got = _bulk_thread_in_child(20)
+    if got.get("policy") != "SCHED_FIFO":
+        pytest.skip("SCHED_FIFO not permitted here")
+    assert got["before"] == os.SCHED_FIFO            # threads inherit the process's policy
+    assert got["after"] == os.SCHED_FIFO and got["prio"] == 10
+    assert got["main"] == os.SCHED_FIFO and got["main_prio"] == 20
+
+
+def test_a_bulk_thread_of_a_normal_process_is_a_batch_thread():
+    got = _bulk_thread_in_child(None)
+    assert got["before"] == os.SCHED_OTHER and got["after"] == os.SCHED_BATCH
+    assert got["main"] == os.SCHED_OTHER
+
+
+def test_by_default_perception_goes_before_other_jobs_and_after_the_real_time_two():
+    from dyngrasp.config import CpuBudgetConfig
+
+    cfg = CpuBudgetConfig()
+    assert cfg.realtime_priority is not None and cfg.perception_nice < 0

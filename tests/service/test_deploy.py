@@ -34,3 +34,11 @@ def test_each_unit_restarts_on_failure_and_runs_a_valid_command(path):
     args = build_parser().parse_args(argv[1:])   # argparse exits on an unknown flag
     assert args.config == "/etc/dyngrasp/cell.yaml"
     assert "StartLimitBurst" not in unit["Service"]   # a [Unit] setting
+
+
+@pytest.mark.parametrize("stem", ["dyngrasp-control", "dyngrasp-robot"])
+def test_the_real_time_nodes_may_ask_for_the_default_priority(stem):
+    from dyngrasp.config import CpuBudgetConfig
+
+    unit = _unit(REPO_ROOT / "deploy" / "systemd" / f"{stem}.service")
+    assert int(unit["Service"]["LimitRTPRIO"]) >= CpuBudgetConfig().realtime_priority
