@@ -105,8 +105,7 @@ class Cell:
                 self.servo.set_target(goal.base_T_tcp, now_s, goal.twist)
             except InvalidTargetError:   # a NaN goal is refused: the arm keeps its last target
                 self.refused_targets += 1
-        for k in range(periods - 1, -1, -1):
-            cmd = self.servo.tick(now_s - k * self.servo.dt_s)
+        cmd = self._servo_ticks(now_s, periods)
         status = cmd.status.name
         if out.state is State.GRASPING:
             if status in LIMITED and not self._limited_reported:
@@ -115,6 +114,18 @@ class Cell:
         else:
             self._limited_reported = False
         return CellCommand(cmd.q, cmd.qd, cmd.qdd, self.gripper_width_m, status, out)
+
+    def servo_step(self, now_s: float, periods: int = 1, hold: bool = False):
+        """The servo alone, toward the goal it last had (`hold`: where it is), for a tick
+        that must not wait on Algorithm 1; the servo's command (`control/servo.py`)."""
+        if hold:
+            self.servo.hold()
+        return self._servo_ticks(now_s, periods)
+
+    def _servo_ticks(self, now_s: float, periods: int):
+        for k in range(periods - 1, -1, -1):
+            cmd = self.servo.tick(now_s - k * self.servo.dt_s)
+        return cmd
 
     def abort(self, now_s: float, reason: str) -> None:
         self.controller.abort(now_s, reason)

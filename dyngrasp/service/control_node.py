@@ -1,7 +1,9 @@
 """`dyngrasp control`: the long-running controller daemon.
 
-Algorithm 1 and the servo run once per robot-state sample (the robot's clock paces the servo,
-as a real-time robot interface does) and answer it with a joint command. Status and events go
+The servo runs once per robot-state sample (the robot's clock paces it, as a real-time robot
+interface does) and answers it with a joint command; Algorithm 1's timed transitions run in the
+same tick. Perception results reach Algorithm 1 on a thread of their own, below the servo's
+priority: a tick that finds Algorithm 1 busy with a frame servos on toward the goal it had. Status and events go
 out as JSON; parameters and commands are queryables. Inputs are watched: stale perception stops
 the approach, a stale or restarted robot stops commanding and re-seeds from measured state.
 """
@@ -23,6 +25,7 @@ from dyngrasp.exceptions import ConfigError, MessageError
 from dyngrasp.grasp import GraspGroup
 from dyngrasp.perception.base import PerceptionResult
 from dyngrasp.service import messages as msg
+from dyngrasp.service.cpu import as_bulk_thread
 from dyngrasp.service.keys import COMMANDS, CellKeys
 from dyngrasp.service.session import JSON, Inbox, from_json, to_json
 from dyngrasp.output import progress
@@ -47,13 +50,17 @@ class ControlNode:
         self.robot, self.servo, self.ctrl = self.cell.robot, self.cell.servo, self.cell.controller
         self.states = Inbox(msg.decoder(msg.RobotState),
                             precheck=lambda data: msg.check_header(data, msg.RobotState))
-        self.grasps = Inbox(msg.decoder(msg.Grasps))
-        self._lock = threading.Lock()     # queryables change what the loop reads
+        # Decoded on the perception thread, not Zenoh's: the servo loop shares Zenoh's threads.
+        self.grasps = Inbox(msg.decoder(msg.Grasps), precheck=lambda data: msg.check_header(data, msg.Grasps))
+        self._lock = threading.Lock()     # Algorithm 1's: the loop, the perception thread, queryables
+        self._perceive_thread = threading.Thread(target=self._perceive_loop, name="perceive", daemon=True)
+        self._perceive_error: BaseException | None = None
+        self._fresh_frame_ns: int | None = None   # a frame Algorithm 1 took in, until a command uses it
         self.active, self.stopped = True, False
         self.counters = {"tracks": 0, "attempts": 0, "closed": 0, "missed": 0, "delivered": 0,
                          "lost": 0, "aborted": 0}
         self.servo_stats = {"ticks": 0, "deadline_misses": 0, "states_skipped": 0,
-                            "refused_targets": 0, "restarts": 0}
+                            "refused_targets": 0, "restarts": 0, "servo_only_ticks": 0}
         self.bad_queries = 0
         self._robot_ok, self._last_seq, self._last_t = False, None, -np.inf
         self._last_state_wall = self._last_perception_wall = 0.0
@@ -126,7 +133,10 @@ class ControlNode:
         period = self.servo.dt_s
         next_status = 0.0
         last_state = self.ctrl.state
+        self._perceive_thread.start()
         while not self.stop_event.is_set():
+            if self._perceive_error is not None:
+                raise RuntimeError("control: the perception thread failed") from self._perceive_error
             got = self.states.wait(period * 5)
             now = time.monotonic()
             if got is None:
@@ -134,8 +144,7 @@ class ControlNode:
                     self._robot_lost("robot state stale")
             else:
                 received = time.perf_counter()
-                with self._lock:
-                    self._tick(*got)
+                self._tick(*got)
                 took = time.perf_counter() - received
                 self._tick_us.append(took * 1e6)
                 self.servo_stats["ticks"] += 1
@@ -155,10 +164,57 @@ class ControlNode:
         with self._lock:
             self.ctrl.abort(self._last_t, reason)
 
+    def _perceive_loop(self) -> None:
+        """Perception results into Algorithm 1, on this thread, below the servo loop."""
+        as_bulk_thread()
+        try:
+            while not self.stop_event.is_set():
+                g = self.grasps.wait(0.1)
+                if g is None:
+                    continue
+                gh, body = g
+                result = PerceptionResult(GraspGroup(body.grasps), body.features, gh.stamp_ns,
+                                          body.base_T_cam, float(body.timing[0]) * 1e-3, body.objects_or_none)
+                with self._lock:
+                    self._last_perception_wall = time.monotonic()
+                    if self.active and self._robot_ok:
+                        self.cell.perceive(result, self._last_t, self._last_q)
+                        self._fresh_frame_ns = gh.stamp_ns
+        except BaseException as err:     # raised by the loop: a dead thread is not silent
+            self._perceive_error = err
+
     def _tick(self, header: msg.Header, state: msg.RobotState) -> None:
         t = header.stamp_ns * 1e-9
         self._last_state_wall = time.monotonic()
-        if not self._robot_ok or t <= self._last_t or t - self._last_t > self.cfg.service.robot_stale_s:
+        restart = not self._robot_ok or t <= self._last_t or t - self._last_t > self.cfg.service.robot_stale_s
+        # Algorithm 1 busy with a frame: the servo goes on toward its goal rather than wait.
+        if not self._lock.acquire(blocking=restart):
+            self._servo_only_tick(header, t)
+            return
+        try:
+            self._full_tick(header, state, t, restart)
+        finally:
+            self._lock.release()
+
+    def _periods(self, header: msg.Header, t: float) -> int:
+        """Servo periods this state closes (more than one after skipped states); counts the skips."""
+        if self._last_seq is None:
+            return 1
+        if header.seq > self._last_seq + 1:
+            self.servo_stats["states_skipped"] += header.seq - self._last_seq - 1
+        # The servo advances one period per tick: when samples were skipped, tick it through the
+        # robot time that passed (at most MAX_CATCH_UP periods), or the arm falls behind its plan.
+        return min(max(round((t - self._last_t) / self.servo.dt_s), 1), MAX_CATCH_UP)
+
+    def _servo_only_tick(self, header: msg.Header, t: float) -> None:
+        periods = self._periods(header, t)
+        self._last_seq, self._last_t = header.seq, t
+        cmd = self.cell.servo_step(t, periods, hold=self.stopped)
+        self.servo_stats["servo_only_ticks"] += 1
+        self._publish_command(header, cmd.q, cmd.qd, cmd.qdd)
+
+    def _full_tick(self, header: msg.Header, state: msg.RobotState, t: float, restart: bool) -> None:
+        if restart:
             # First contact, a robot restart (its clock went back) or a gap: start from measurement.
             if self._robot_ok:
                 self.ctrl.abort(t, "robot restarted")
@@ -166,24 +222,8 @@ class ControlNode:
             self.servo_stats["restarts"] += 1
             self._robot_ok, self._last_seq = True, None
             self._last_perception_wall = time.monotonic()
-        elif self._last_seq is not None and header.seq > self._last_seq + 1:
-            self.servo_stats["states_skipped"] += header.seq - self._last_seq - 1
-        # The servo advances one period per tick: when samples were skipped, tick it through the
-        # robot time that passed (at most MAX_CATCH_UP periods), or the arm falls behind its plan.
-        periods = 1 if self._last_seq is None else \
-            min(max(round((t - self._last_t) / self.servo.dt_s), 1), MAX_CATCH_UP)
+        periods = self._periods(header, t)
         self._last_seq, self._last_t, self._last_q = header.seq, t, state.q
-        g = self.grasps.take()
-        if g is not None:
-            self._last_perception_wall = time.monotonic()
-            gh, body = g
-            # Capture to the command this tick publishes, on the robot's clock (both stamps are).
-            self._frame_to_cmd_ms.append((header.stamp_ns - gh.stamp_ns) * 1e-6)
-            if self.active:
-                self.cell.perceive(PerceptionResult(GraspGroup(body.grasps), body.features, gh.stamp_ns,
-                                                    body.base_T_cam, float(body.timing[0]) * 1e-3,
-                                                    body.objects_or_none),
-                                   t, state.q)
         if self.ctrl.state is State.TRACKING and \
                 time.monotonic() - self._last_perception_wall > self.cfg.service.perception_stale_s:
             self.ctrl.abort(t, "perception stale")
@@ -191,8 +231,16 @@ class ControlNode:
         cmd = self.cell.step(t, state.q, float(state.gripper[0]), periods, hold=self.stopped)
         self.servo_stats["refused_targets"] += self.cell.refused_targets - refused
         self._servo_status = cmd.servo_status
+        self._publish_command(header, cmd.q, cmd.qd, cmd.qdd, cmd.gripper_width_m)
+        if self._fresh_frame_ns is not None:
+            # Capture to the first command that used the frame, on the robot's clock (both stamps are).
+            self._frame_to_cmd_ms.append((header.stamp_ns - self._fresh_frame_ns) * 1e-6)
+            self._fresh_frame_ns = None
+
+    def _publish_command(self, header: msg.Header, q, qd, qdd, gripper_width_m: float | None = None) -> None:
+        width = self.cell.gripper_width_m if gripper_width_m is None else gripper_width_m
         # The attachment is the publish time on this host's monotonic clock: latency probes.
-        self._pub_cmd.put(msg.encode(msg.JointCommand(cmd.q, cmd.qd, cmd.qdd, np.array([cmd.gripper_width_m])),
+        self._pub_cmd.put(msg.encode(msg.JointCommand(q, qd, qdd, np.array([width])),
                                      header.seq, header.stamp_ns, "base"),
                           attachment=struct.pack("<q", time.monotonic_ns()))
 
@@ -226,6 +274,9 @@ class ControlNode:
 
     def shutdown(self) -> None:
         """Command the robot to hold where it is, keep the gripper as it is, and leave the network."""
+        self.stop_event.set()
+        if self._perceive_thread.is_alive():
+            self._perceive_thread.join(timeout=1.0)
         s, robot = self.status()["servo"], self.states.health()
         progress(f"control: {s['ticks']} ticks (p50 {s['tick_us_p50'] or 0:.0f} us, p99 {s['tick_us_p99'] or 0:.0f} us), "
                  f"{s['deadline_misses']} over a period, {s['states_skipped']} states skipped, "

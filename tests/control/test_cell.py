@@ -39,3 +39,22 @@ def test_skipped_robot_states_tick_the_servo_through_the_time_that_passed():
     cb = b.step(6 * dt, q, 0.085, periods=6)
     assert not np.allclose(ca.q, q, atol=1e-6)   # it moved toward the goal
     assert np.allclose(ca.q, cb.q, atol=1e-9)
+
+
+def test_a_servo_only_tick_goes_on_toward_the_last_goal_and_hold_stops_it():
+    cfg = CellConfig()
+    a, b = Cell(cfg), Cell(cfg)
+    q = np.array(cfg.robot.q_ready)
+    for cell in (a, b):
+        cell.reset(q)
+        cell.controller.goal = MotionGoal(cell.robot.base_T_tcp(q), np.zeros(6))
+        cell.controller.goal.base_T_tcp[0, 3] += 0.05
+    dt = a.servo.dt_s
+    for k in range(1, 7):
+        ca = a.step(k * dt, q, 0.085)
+    b.step(dt, q, 0.085)
+    for k in range(2, 7):   # Algorithm 1 busy: the servo alone, toward the same goal
+        cb = b.servo_step(k * dt)
+    assert not np.allclose(cb.q, q, atol=1e-6) and np.allclose(ca.q, cb.q, atol=1e-9)
+    held = [b.servo_step(k * dt, hold=True) for k in range(7, 400)]
+    assert np.abs(held[-1].qd).max() < 1e-6      # decelerated to rest
