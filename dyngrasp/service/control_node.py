@@ -26,6 +26,7 @@ from dyngrasp.grasp import GraspGroup
 from dyngrasp.perception.base import PerceptionResult
 from dyngrasp.service import messages as msg
 from dyngrasp.service.cpu import as_bulk_thread
+from dyngrasp.service.durations import DurationHistogram
 from dyngrasp.service.keys import COMMANDS, CellKeys
 from dyngrasp.service.session import JSON, Inbox, from_json, to_json
 from dyngrasp.output import progress
@@ -66,8 +67,9 @@ class ControlNode:
         self._last_state_wall = self._last_perception_wall = 0.0
         self._last_q = np.array(cfg.robot.q_ready)
         self._servo_status = "NO_TARGET"
-        self._tick_us: deque[float] = deque(maxlen=1000)
-        self._frame_to_cmd_ms: deque[float] = deque(maxlen=2000)   # frame capture -> its first command
+        # Since start: the run's percentiles, not the last seconds'.
+        self._tick_us = DurationHistogram(bin_width=10.0, max_value=50_000.0)
+        self._frame_to_cmd_ms = DurationHistogram(bin_width=1.0, max_value=5_000.0)   # capture -> first command
         s = session
         self._subs = [s.declare_subscriber(k.robot_state, self.states),
                       s.declare_subscriber(k.grasps, self.grasps)]
@@ -146,7 +148,7 @@ class ControlNode:
                 received = time.perf_counter()
                 self._tick(*got)
                 took = time.perf_counter() - received
-                self._tick_us.append(took * 1e6)
+                self._tick_us.add(took * 1e6)
                 self.servo_stats["ticks"] += 1
                 if took > period:
                     self.servo_stats["deadline_misses"] += 1
@@ -234,7 +236,7 @@ class ControlNode:
         self._publish_command(header, cmd.q, cmd.qd, cmd.qdd, cmd.gripper_width_m)
         if self._fresh_frame_ns is not None:
             # Capture to the first command that used the frame, on the robot's clock (both stamps are).
-            self._frame_to_cmd_ms.append((header.stamp_ns - self._fresh_frame_ns) * 1e-6)
+            self._frame_to_cmd_ms.add((header.stamp_ns - self._fresh_frame_ns) * 1e-6)
             self._fresh_frame_ns = None
 
     def _publish_command(self, header: msg.Header, q, qd, qdd, gripper_width_m: float | None = None) -> None:
@@ -261,16 +263,13 @@ class ControlNode:
                                      **self.states.health()},
                            "perception": {"ok": now - self._last_perception_wall < self.cfg.service.perception_stale_s,
                                           "age_s": now - self._last_perception_wall,
-                                          "frame_to_command_ms_p95": float(np.percentile(self._frame_to_cmd_ms, 95))
-                                          if self._frame_to_cmd_ms else None, **self.grasps.health()}},
+                                          "frame_to_command_ms_p95": self._frame_to_cmd_ms.percentile(95),
+                                          **self.grasps.health()}},
                 "servo": {"status": self._servo_status, **self.servo_stats, **self._tick_percentiles()},
                 "bad_queries": self.bad_queries}
 
     def _tick_percentiles(self) -> dict:
-        if not self._tick_us:
-            return {"tick_us_p50": None, "tick_us_p99": None}
-        p50, p99 = np.percentile(self._tick_us, [50, 99])
-        return {"tick_us_p50": float(p50), "tick_us_p99": float(p99)}
+        return {"tick_us_p50": self._tick_us.percentile(50), "tick_us_p99": self._tick_us.percentile(99)}
 
     def shutdown(self) -> None:
         """Command the robot to hold where it is, keep the gripper as it is, and leave the network."""
