@@ -458,10 +458,6 @@ class LearnedDetectorConfig(_Section):
     stable_score: bool = Field(True, description=(
         "Rank by score x (1 - stable score) (the paper); False: by the score alone (ablation)."))
     top_k: int = Field(100, ge=1, le=1000, description="Grasps kept after NMS (paper: top 100).")
-    friction_check: bool = Field(False, description=(
-        "After post-processing, multiply each grasp's score by (1.1 - mu), mu its force-closure "
-        "friction on the observed points (the analytic detector's test), and rank again; a grasp "
-        "that fails goes last. For picking from piles (on in configs/bin_picking.yaml)."))
     shadow_check: bool = Field(False, description=(
         "With collision detection, also drop grasps with a finger behind an observed point "
         "(along the camera's ray) that is not between the pads: inside a neighbour the single "

@@ -28,7 +28,6 @@ from dyngrasp.perception.postprocess import PostProcessor
 MIN_POINTS = 16
 POSTPROCESS_NEIGHBOURS = 1024   # cloud points within reach the post-processing looks at (as analytic's)
 COLOR_POINTS = 16   # the paper's K: points of each grasp's colour group
-FRICTION_FLOOR = 0.05   # the friction check's factor for a grasp that fails it: last, not gone
 # Half a turn about the optical axis (camera frame): the raster maps onto itself (its principal
 # point is the image centre) and every grasp's angle keeps its index (`grasp_rotations`).
 HALF_TURN = np.array([-1.0, -1.0, 1.0])
@@ -187,14 +186,6 @@ class LearnedDetector:
         if cfg.shadow_check and collision_detection:
             ok &= ~self.postprocess.fingers_in_shadow(gg, cloud)
         gg, seed_rows, grasp_rows = gg[ok], seed_rows[ok], grasp_rows[ok]
-        if cfg.friction_check and len(gg):
-            # The network's score x the label's (1.1 - mu) on what the camera saw: the score
-            # head is the least trained part (model card), and the observed surface still
-            # tells a slipping grasp from a holding one.
-            mu = self.postprocess.friction(gg, cloud, tree)
-            gg.grasp_group_array[:, 0] *= np.clip(1.1 - mu, FRICTION_FLOOR, 1.1)   # inf: the floor
-            order = np.argsort(-gg.scores, kind="stable")
-            gg, seed_rows, grasp_rows = gg[order], seed_rows[order], grasp_rows[order]
         t4 = time.perf_counter()
         self.last_timing_ms["collision_centering"] = 1e3 * (t4 - t3)
         color = color_groups(points, colors, enc.group_idx, gg, k)

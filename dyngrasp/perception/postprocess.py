@@ -10,13 +10,11 @@ import time
 import numpy as np
 from scipy.spatial import cKDTree
 
-from dyngrasp.config import AnalyticDetectorConfig, GripperGeometryConfig
+from dyngrasp.config import GripperGeometryConfig
 from dyngrasp.grasp import GraspGroup
-from dyngrasp.labels.object_labels import reach_m, run_kernel
-from dyngrasp.perception.normals import estimate_normals
+from dyngrasp.labels.object_labels import run_kernel
 
 
-_ANALYTIC = AnalyticDetectorConfig()   # the force-closure test `friction` repeats, as configured by default
 SHADOW_CELL = 0.008        # ray bins, in x/z and y/z: ~3 mm at 35 cm
 SHADOW_MARGIN_M = 0.005    # behind the observed point by more than this
 SHADOW_SAMPLES = (6, 3)    # points along each finger's length and height
@@ -68,23 +66,6 @@ class PostProcessor:
         arr[keep, 1] = width[keep]
         self.last_timing_ms = 1e3 * (time.perf_counter() - t0)
         return keep, out
-
-    def friction(self, gg: GraspGroup, points: np.ndarray, tree: cKDTree,
-                 normal_neighbours: int = _ANALYTIC.normal_neighbours,
-                 contact_band_m: float = _ANALYTIC.contact_band_m) -> np.ndarray:
-        """(G,) force-closure mu of each grasp as it stands, on the observed points (inf:
-        nothing to close on), with normals estimated on the points within the grasps' reach
-        only (the analytic detector's test and defaults)."""
-        if len(gg) == 0:
-            return np.zeros(0)
-        points = np.asarray(points, dtype=np.float64)
-        near = np.unique(np.concatenate(tree.query_ball_point(gg.translations, reach_m(self.gripper))))
-        near = near.astype(np.int64)   # (a float array when no point is near)
-        normals = np.zeros_like(points)
-        if len(near):
-            normals[near] = estimate_normals(points[near], normal_neighbours)
-        return self._each_as_it_stands(gg, points, normals, tree, check_collision=False,
-                                       contact_band_m=contact_band_m)[0]
 
     def _each_as_it_stands(self, gg: GraspGroup, points: np.ndarray, normals: np.ndarray,
                            tree: cKDTree | None, check_collision: bool,

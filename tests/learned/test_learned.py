@@ -214,27 +214,6 @@ def test_the_committed_weights_load_and_find_grasps_on_a_sample_frame():
     assert (gg.rotation_matrices[:, 2, 0] >= np.cos(np.radians(30)) - 1e-6).all()
 
 
-def test_the_friction_check_reranks_the_same_grasps():
-    """friction_check scales each post-processed grasp's score by (1.1 - mu) on the observed
-    points, floored at 0.05, and sorts again: the same grasps, best first."""
-    from dyngrasp.config import PerceptionConfig
-    from dyngrasp.perception.detector import GraspDetector
-
-    cloud, colors = fish_on_floor()
-    found = {}
-    for check in (False, True):
-        cfg = PerceptionConfig(learned=LearnedDetectorConfig(friction_check=check, association_weights=None))
-        found[check], _ = GraspDetector(cfg, "learned").get_grasp(cloud, colors)
-    plain, checked = found[False], found[True]
-    assert len(checked) == len(plain) >= 2
-    assert (np.diff(checked.scores) <= 1e-9).all()
-    key = lambda gg: np.lexsort(gg.translations.T)   # noqa: E731
-    a, b = plain[key(plain)], checked[key(checked)]
-    assert np.allclose(a.translations, b.translations)
-    ratio = b.scores / a.scores
-    assert ((ratio >= 0.05 - 1e-6) & (ratio <= 1.1 + 1e-6)).all() and not np.allclose(ratio, 1.0)
-
-
 def test_half_a_turn_maps_the_raster_and_the_grasp_angles_onto_themselves():
     """What half_turn_average relies on: the turned cloud's pixels are the image's own turned
     half a turn, and each turned approach's grasp angle k is angle k turned (the same grasp:

@@ -82,31 +82,6 @@ def test_detector_finds_a_grasp_across_a_fish_seen_from_above():
     assert best.rotation_matrices[0][:, 0] @ [0, 0, 1.0] > np.cos(np.radians(30))
 
 
-def test_friction_on_the_observed_points_follows_the_closing_axis():
-    """Two walls 3 cm apart seen by a camera above (camera frame): a grasp closing across them
-    needs no friction, one turned by yaw about its approach needs mu = tan(yaw)."""
-    from scipy.spatial import cKDTree
-
-    from dyngrasp.geometry import make_T
-    from dyngrasp.grasp import GraspGroup
-    from dyngrasp.perception.postprocess import PostProcessor
-
-    x, z = np.meshgrid(np.linspace(-0.02, 0.02, 21), np.linspace(0.33, 0.36, 16))
-    wall = np.column_stack([x.ravel(), np.full(x.size, 0.015), z.ravel()])
-    cloud = np.vstack([wall, wall * [1, -1, 1]])
-    yaws = np.array([0.0, 0.3, np.pi / 4])
-    poses = []
-    for yaw in yaws:
-        approach, closing = np.array([0.0, 0.0, 1.0]), np.array([-np.sin(yaw), np.cos(yaw), 0.0])
-        poses.append(make_T(np.column_stack([approach, closing, np.cross(approach, closing)]),
-                            np.array([0.0, 0.0, 0.33])))
-    gg = GraspGroup.from_poses(np.array(poses), np.full(3, 0.5), np.full(3, 0.04), np.full(3, 0.02))
-    mu = PostProcessor(neighbours=1024).friction(gg, cloud, cKDTree(cloud))
-    assert np.allclose(mu, np.tan(yaws), atol=0.02)
-    far = GraspGroup.from_poses(np.array([make_T(np.eye(3), np.array([0.0, 0.0, 0.9]))]), [0.5], [0.04], [0.02])
-    assert np.isinf(PostProcessor().friction(far, cloud, cKDTree(cloud))).all()
-
-
 def test_a_finger_in_a_neighbours_shadow_is_found_where_the_boxes_see_nothing():
     """Camera frame, a top-down grasp 10 cm off the optical axis: a neighbour's top 7 cm nearer
     the camera hides the space one finger goes to. The 3-box check (observed points only)
