@@ -25,14 +25,20 @@ def test_a_step_answers_with_a_safe_command_and_a_nan_goal_is_refused():
     assert cell.refused_targets == 4
 
 
-def test_skipped_robot_states_tick_the_servo_through_the_time_that_passed():
+def _two_cells_with_a_goal_5cm_away():
+    """Two cells at the ready pose, each with the same goal 5 cm along x, and that pose."""
     cfg = CellConfig()
-    a, b = Cell(cfg), Cell(cfg)
+    cells = Cell(cfg), Cell(cfg)
     q = np.array(cfg.robot.q_ready)
-    for cell in (a, b):
+    for cell in cells:
         cell.reset(q)
         cell.controller.goal = MotionGoal(cell.robot.base_T_tcp(q), np.zeros(6))
         cell.controller.goal.base_T_tcp[0, 3] += 0.05
+    return (*cells, q)
+
+
+def test_skipped_robot_states_tick_the_servo_through_the_time_that_passed():
+    a, b, q = _two_cells_with_a_goal_5cm_away()
     dt = a.servo.dt_s
     for k in range(1, 7):
         ca = a.step(k * dt, q, 0.085)
@@ -42,13 +48,7 @@ def test_skipped_robot_states_tick_the_servo_through_the_time_that_passed():
 
 
 def test_a_servo_only_tick_goes_on_toward_the_last_goal_and_hold_stops_it():
-    cfg = CellConfig()
-    a, b = Cell(cfg), Cell(cfg)
-    q = np.array(cfg.robot.q_ready)
-    for cell in (a, b):
-        cell.reset(q)
-        cell.controller.goal = MotionGoal(cell.robot.base_T_tcp(q), np.zeros(6))
-        cell.controller.goal.base_T_tcp[0, 3] += 0.05
+    a, b, q = _two_cells_with_a_goal_5cm_away()
     dt = a.servo.dt_s
     for k in range(1, 7):
         ca = a.step(k * dt, q, 0.085)
