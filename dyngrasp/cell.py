@@ -78,6 +78,7 @@ class Cell:
         self.controller = make_controller(cfg, self.robot, self._on_event)
         self.gripper_width_m = cfg.robot.gripper.max_width_m
         self.refused_targets = 0
+        self.base_T_tcp_now: np.ndarray | None = None   # the measured TCP pose of the last step
         self._limited_reported = False
 
     def reset(self, q: np.ndarray, qd: np.ndarray | None = None,
@@ -87,15 +88,21 @@ class Cell:
         if gripper_width_m is not None:
             self.gripper_width_m = gripper_width_m
 
-    def perceive(self, result: PerceptionResult, now_s: float, q: np.ndarray) -> None:
-        self.controller.on_perception(result, now_s, self.robot.base_T_tcp(q))
+    def perceive(self, result: PerceptionResult, now_s: float, q: np.ndarray,
+                 base_T_tcp: np.ndarray | None = None) -> None:
+        """A perception result at now_s with the arm at q; base_T_tcp, when given, is q's TCP
+        pose already computed (`base_T_tcp_now`), so that a thread beside the servo loop never
+        shares the kinematics' scratch data with it."""
+        tcp = self.robot.base_T_tcp(q) if base_T_tcp is None else base_T_tcp
+        self.controller.on_perception(result, now_s, tcp)
 
     def step(self, now_s: float, q: np.ndarray, gripper_width_m: float, periods: int = 1,
              hold: bool = False) -> CellCommand:
         """Algorithm 1's timed transitions, then `periods` servo ticks ending at now_s (more
         than one when robot states were skipped); `hold` keeps the arm where it is."""
         ctrl = self.controller
-        out = ctrl.step(now_s, self.robot.base_T_tcp(q), gripper_width_m)
+        self.base_T_tcp_now = self.robot.base_T_tcp(q)
+        out = ctrl.step(now_s, self.base_T_tcp_now, gripper_width_m)
         goal = out.goal
         self.gripper_width_m = out.gripper_width_m
         if hold:
@@ -117,7 +124,8 @@ class Cell:
 
     def servo_step(self, now_s: float, periods: int = 1, hold: bool = False):
         """The servo alone, toward the goal it last had (`hold`: where it is), for a tick
-        that must not wait on Algorithm 1; the servo's command (`control/servo.py`)."""
+        that must not wait on Algorithm 1; the servo's command (`control/servo.py`). The goal's
+        twist carries it on; without a full step for the servo's stale timeout it brakes."""
         if hold:
             self.servo.hold()
         return self._servo_ticks(now_s, periods)

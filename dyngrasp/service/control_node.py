@@ -179,8 +179,8 @@ class ControlNode:
                                           body.base_T_cam, float(body.timing[0]) * 1e-3, body.objects_or_none)
                 with self._lock:
                     self._last_perception_wall = time.monotonic()
-                    if self.active and self._robot_ok:
-                        self.cell.perceive(result, self._last_t, self._last_q)
+                    if self.active and self._robot_ok and self.cell.base_T_tcp_now is not None:
+                        self.cell.perceive(result, self._last_t, self._last_q, self.cell.base_T_tcp_now)
                         self._fresh_frame_ns = gh.stamp_ns
         except BaseException as err:     # raised by the loop: a dead thread is not silent
             self._perceive_error = err
@@ -256,7 +256,8 @@ class ControlNode:
 
     def status(self) -> dict:
         ctrl, now = self.ctrl, time.monotonic()
-        target = ctrl.target[:3, 3].tolist() if ctrl.target is not None else None
+        tgt = ctrl.target     # read once: the perception thread may clear it meanwhile
+        target = tgt[:3, 3].tolist() if tgt is not None else None
         return {"robot": self.cfg.name, **self._mode(), "time_s": self._last_t if np.isfinite(self._last_t) else None,
                 "target_xyz": target, "counters": dict(self.counters),
                 "inputs": {"robot": {"ok": self._robot_ok, "age_s": now - self._last_state_wall,

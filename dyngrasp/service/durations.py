@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -23,5 +25,6 @@ class DurationHistogram:
         """The upper edge of the bin holding the q-th percentile; None before any add."""
         if self.total == 0:
             return None
-        k = int(np.searchsorted(np.cumsum(self.counts), np.ceil(q / 100 * self.total)))
+        rank = max(1, math.ceil(q * self.total / 100 - 1e-9))   # no rank up from rounding
+        k = int(np.searchsorted(np.cumsum(self.counts), rank))
         return (k + 1) * self.bin_width
