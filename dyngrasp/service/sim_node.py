@@ -36,6 +36,7 @@ from sim_fish.truth import truth_to_json
 
 EPISODE_GAP_S = 1.0   # robot clock jump between episodes: the controller sees a restart
 MAX_LAG_S = 0.1       # behind real time by more than this: drop the lag
+BEHIND_YIELD_S = 0.0002   # the loop's sleep on a step it is behind real time
 
 
 class FrameWorker:
@@ -201,7 +202,11 @@ class SimNode:
                     ahead = tank.time_s - (time.perf_counter() - wall0)
                     if ahead > 0:
                         time.sleep(ahead)
-                    elif ahead < -MAX_LAG_S:
+                    else:
+                        # Behind, at real-time priority, the loop would never sleep and its own
+                        # renderer (a lower priority) would get no CPU: a moment each step.
+                        time.sleep(BEHIND_YIELD_S)
+                    if ahead < -MAX_LAG_S:
                         # Frozen or starved: go on in real time from here rather than race to catch up.
                         wall0 -= ahead
                         self.overruns += 1
