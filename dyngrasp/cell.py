@@ -88,12 +88,11 @@ class Cell:
         if gripper_width_m is not None:
             self.gripper_width_m = gripper_width_m
 
-    def perceive(self, result: PerceptionResult, now_s: float, q: np.ndarray,
-                 base_T_tcp: np.ndarray | None = None) -> None:
-        """A perception result at now_s with the arm at q; base_T_tcp, when given, is q's TCP
-        pose already computed (`base_T_tcp_now`), so that a thread beside the servo loop never
-        shares the kinematics' scratch data with it."""
-        tcp = self.robot.base_T_tcp(q) if base_T_tcp is None else base_T_tcp
+    def perceive(self, result: PerceptionResult, now_s: float, q: np.ndarray | None = None) -> None:
+        """A perception result at now_s with the arm at q; without q, at the TCP pose the last
+        `step` measured (no kinematics: a thread beside the servo loop must not share their
+        scratch data with it)."""
+        tcp = self.base_T_tcp_now if q is None else self.robot.base_T_tcp(q)
         self.controller.on_perception(result, now_s, tcp)
 
     def step(self, now_s: float, q: np.ndarray, gripper_width_m: float, periods: int = 1,

@@ -57,29 +57,21 @@ class PostProcessor:
             self.last_timing_ms = 0.0
             return np.zeros(0, bool), out
         points = np.asarray(points, dtype=np.float64)
-        # Normals only score force closure, which the detector already did: zeros skip it.
-        mu, width, shift = self._each_as_it_stands(gg, points, np.zeros_like(points), tree,
-                                                   check_collision=collision_detection)
+        # Each grasp at its own rotation and depth (the kernel evaluates every depth the group
+        # uses). Normals only score force closure, which the detector already did: zeros skip it.
+        depths, which = np.unique(gg.depths.astype(float), return_inverse=True)
+        mu, width, shift = run_kernel(points, np.zeros_like(points), None, gg.translations,
+                                      gg.rotation_matrices[:, None], depths, self.neighbours,
+                                      self.gripper, self.min_points, per_origin=True,
+                                      check_collision=collision_detection, tree=tree)
+        i = np.arange(len(gg))
+        mu, width, shift = mu[i, 0, which], width[i, 0, which], shift[i, 0, which]
         keep = np.isfinite(mu)
         arr = out.grasp_group_array
         arr[keep, 13:16] += gg.rotation_matrices[keep][:, :, 1] * shift[keep, None]
         arr[keep, 1] = width[keep]
         self.last_timing_ms = 1e3 * (time.perf_counter() - t0)
         return keep, out
-
-    def _each_as_it_stands(self, gg: GraspGroup, points: np.ndarray, normals: np.ndarray,
-                           tree: cKDTree | None, check_collision: bool,
-                           contact_band_m: float = 0.0) -> tuple[np.ndarray, ...]:
-        """mu, width, shift (G,) of each grasp at its own rotation and depth (the kernel
-        evaluates every depth the group uses; each grasp takes its own)."""
-        depths, which = np.unique(gg.depths.astype(float), return_inverse=True)
-        mu, width, shift = run_kernel(points, normals, None, gg.translations,
-                                      gg.rotation_matrices[:, None], depths, self.neighbours,
-                                      self.gripper, self.min_points, per_origin=True,
-                                      check_collision=check_collision, tree=tree,
-                                      contact_band_m=contact_band_m)
-        i = np.arange(len(gg))
-        return mu[i, 0, which], width[i, 0, which], shift[i, 0, which]
 
     def fingers_in_shadow(self, gg: GraspGroup, points: np.ndarray) -> np.ndarray:
         """(G,) True where part of a finger lies behind an observed point (seen along the

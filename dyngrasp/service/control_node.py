@@ -180,7 +180,7 @@ class ControlNode:
                 with self._lock:
                     self._last_perception_wall = time.monotonic()
                     if self.active and self._robot_ok and self.cell.base_T_tcp_now is not None:
-                        self.cell.perceive(result, self._last_t, self._last_q, self.cell.base_T_tcp_now)
+                        self.cell.perceive(result, self._last_t)
                         self._fresh_frame_ns = gh.stamp_ns
         except BaseException as err:     # raised by the loop: a dead thread is not silent
             self._perceive_error = err

@@ -62,7 +62,6 @@ def _policy(role: str, name: str, priority: int) -> str:
         return "SCHED_OTHER"
 
 
-
 def as_bulk_thread() -> None:
     """Put the calling thread (Linux keeps a policy per thread) below its process's other
     threads: a real-time process's bulk thread (the renderer) goes 10 real-time levels down,
