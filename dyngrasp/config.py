@@ -61,6 +61,11 @@ class CameraConfig(_Section):
     renderer: Literal["auto", "gl", "raycast"] = Field(
         "auto", description="gl: MuJoCo renderer (MUJOCO_GL=egl); raycast: GL-free mj_multiRay."
     )
+    trigger: Literal["free", "perception"] = Field("perception", description=(
+        "perception: the perception node asks for each frame when it is ready for one (the "
+        "camera's trigger mode; at most rate_hz), so no frame waits for it; a free-running "
+        "camera that ignores the asking still works, each frame then waiting for the next. "
+        "free: perception takes the newest of frames every 1 / rate_hz."))
 
 
 class CameraNoiseConfig(_Section):

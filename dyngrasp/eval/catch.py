@@ -1,7 +1,8 @@
 """`dyngrasp eval catch`: the paper's fish-catching protocol in the simulated tank.
 
-Lockstep: the camera runs at its rate, perception takes its latency (a frame arriving while it
-is busy is dropped, as the newest-only subscriber of the service does), the gripper takes its
+Lockstep: the camera runs at its rate (or, triggered, renders when perception is free, as in the
+service), perception takes its latency (a frame arriving while it is busy is dropped, as the
+newest-only subscriber of the service does), the gripper takes its
 closing time. Ground truth is used here only to score and explain attempts (`referee.py`).
 """
 
@@ -58,6 +59,7 @@ class CatchEpisode:
         tank, cell, referee = self.tank, self.cell, self.referee
         cam_period = 1.0 / self.cfg.robot.camera.rate_hz
         latency = self.cfg.controller.perception_latency_s
+        free_run = self.cfg.robot.camera.trigger == "free"
         decimation = max(1, int(round(cell.servo.dt_s / tank.dt_s)))
         next_frame, busy_until = 0.0, 0.0
         pending: deque = deque()
@@ -72,8 +74,9 @@ class CatchEpisode:
                 bar.update(int(t) - shown)
                 shown = int(t)
                 bar.set_postfix(caught=len(referee.result.caught_fish), attempts=len(referee.result.attempts))
-            if t >= next_frame:
-                next_frame += cam_period
+            if t >= next_frame and (free_run or t >= busy_until):
+                # Triggered, the camera renders when perception is free, at most at its rate.
+                next_frame = next_frame + cam_period if free_run else t + cam_period
                 if t >= busy_until:  # the perception node takes only the newest frame when free
                     frame = tank.capture()
                     result = self.perception.detect(frame)

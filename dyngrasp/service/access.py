@@ -42,7 +42,7 @@ def acl_rules(keys: CellKeys, users: list[str], operators: tuple[str, ...]) -> d
     """Zenoh access_control config: default allow, and deny rules on the cell's owned keys."""
     owners = {"robot": [keys.robot_state, keys.rgbd, keys.truth, keys.sim_events],
               "control": [keys.robot_command, keys.status, keys.events],
-              "perceive": [keys.grasps, keys.perception_status]}
+              "perceive": [keys.grasps, keys.perception_status, keys.camera_trigger]}
     rules, subjects, policies = [], [], []
     for owner, key_exprs in owners.items():
         others = [u for u in users if u != owner]

@@ -24,6 +24,11 @@ class CellKeys:
         return f"{self.prefix}/camera/{self.camera}/rgbd"
 
     @property
+    def camera_trigger(self) -> str:
+        """Asks the camera for one frame (`robot.camera.trigger: perception`); the payload is empty."""
+        return f"{self.prefix}/camera/{self.camera}/trigger"
+
+    @property
     def grasps(self) -> str:
         return f"{self.prefix}/perception/grasps"
 

@@ -1,6 +1,9 @@
 """`dyngrasp perceive`: the perception node. Newest wrist frame in, grasps out.
 
 Frames that arrive while a frame is being processed are overwritten (newest only, counted).
+With `robot.camera.trigger: perception` the node asks the camera for each frame when it is
+ready for it (and again when none came within `RETRIGGER_S`), so it never reads a frame that
+waited for it.
 `--perception oracle` is the ground-truth baseline: it also reads `sim/truth`, which only a
 simulated cell publishes.
 """
@@ -22,6 +25,8 @@ from dyngrasp.service import messages as msg
 from dyngrasp.service.keys import CellKeys
 from dyngrasp.service.session import JSON, Inbox, to_json
 
+RETRIGGER_S = 0.1   # no frame this long after asking: ask again (a lost trigger, a camera restart)
+
 
 class PerceiveNode:
     def __init__(self, cfg: CellConfig, session: zenoh.Session):
@@ -42,8 +47,11 @@ class PerceiveNode:
         self._pub = session.declare_publisher(k.grasps, encoding=msg.Grasps.encoding(),
                                               congestion_control=zenoh.CongestionControl.DROP)
         self._pub_status = session.declare_publisher(k.perception_status, encoding=JSON)
+        self._trigger = None
+        if cfg.robot.camera.trigger == "perception":
+            self._trigger = session.declare_publisher(k.camera_trigger, express=True)
         self._token = session.liveliness().declare_token(k.alive("perceive"))
-        self.published = self.no_truth = 0
+        self.published = self.no_truth = self.triggers = self.unasked = 0
         self._compute_ms: deque[float] = deque(maxlen=100)
 
     def status(self) -> dict:
@@ -51,17 +59,30 @@ class PerceiveNode:
         f = self.frames.health()
         return {"perception": self.perception.name, "frames": f["received"], "dropped": f["overwritten"],
                 "malformed": f["malformed"], "last_error": f["last_error"], "published": self.published,
-                "no_grasp": getattr(self.perception, "no_grasp_frames", 0), "no_truth": self.no_truth, "truth_malformed": self.truth.malformed if self.truth is not None else 0,
+                "no_grasp": getattr(self.perception, "no_grasp_frames", 0), "no_truth": self.no_truth,
+                "truth_malformed": self.truth.malformed if self.truth is not None else 0,
+                "triggers": self.triggers, "unasked": self.unasked,
                 "compute_ms_p50": float(np.median(self._compute_ms)) if self._compute_ms else None}
+
+    def _ask_for_frame(self) -> None:
+        if self.frames.take() is not None:    # here before it was asked for: too old
+            self.unasked += 1
+        self._trigger.put(b"")
+        self.triggers += 1
+        self._asked_at = time.monotonic()
 
     def run(self) -> None:
         next_status = 0.0
+        if self._trigger is not None:
+            self._ask_for_frame()
         while not self.stop.is_set():
             if time.monotonic() >= next_status:
                 next_status = time.monotonic() + 1.0
                 self._pub_status.put(to_json(self.status()))
-            got = self.frames.wait(0.1)
+            got = self.frames.wait(RETRIGGER_S)
             if got is None:
+                if self._trigger is not None and time.monotonic() - self._asked_at >= RETRIGGER_S:
+                    self._ask_for_frame()
                 continue
             header, f = got
             if self.perception.name == "oracle" and not self.truth.select(header.stamp_ns):
@@ -72,6 +93,8 @@ class PerceiveNode:
             t0 = time.perf_counter()
             result = self.perception.detect(RGBDFrame(f.rgb, f.depth, f.K, f.base_T_cam, header.stamp_ns))
             compute_ms = 1e3 * (time.perf_counter() - t0)
+            if self._trigger is not None:
+                self._ask_for_frame()     # the next frame renders while this one is sent
             self._compute_ms.append(compute_ms)
             g = result.grasps
             objects = result.objects

@@ -1,7 +1,8 @@
 """`dyngrasp sim`: the robot process of the simulated cell.
 
 Steps the MuJoCo tank in real time, publishes robot state at `service.state_rate_hz` and
-wrist-camera frames at the camera rate, applies joint and gripper commands, and holds position
+wrist-camera frames at the camera rate (or, with `robot.camera.trigger: perception`, when
+the perception node asks for one), applies joint and gripper commands, and holds position
 by itself when commands go stale, as a real robot's watchdog does. It also hosts the
 evaluation referee (ground truth never leaves this process except on `sim/truth`, which only
 the `oracle` perception baseline reads).
@@ -114,8 +115,10 @@ class SimNode:
         self._events: deque = deque()
         self.malformed_events = 0
         s, k = session, self.keys
+        self._triggered = threading.Event()     # a frame asked for (robot.camera.trigger)
         self._subs = [s.declare_subscriber(k.robot_command, self.commands),
-                      s.declare_subscriber(k.events, self._on_event)]
+                      s.declare_subscriber(k.events, self._on_event),
+                      s.declare_subscriber(k.camera_trigger, lambda _: self._triggered.set())]
         self._pub_state = s.declare_publisher(k.robot_state, encoding=msg.RobotState.encoding(),
                                               congestion_control=zenoh.CongestionControl.DROP,
                                               express=True, priority=zenoh.Priority.REAL_TIME)
@@ -145,6 +148,7 @@ class SimNode:
         state_period = 1.0 / cfg.service.state_rate_hz
         steps = max(1, int(round(state_period / tank.dt_s)))
         cam_period = 1.0 / cfg.robot.camera.rate_hz
+        free_run = cfg.robot.camera.trigger == "free"
         offset = self.clock_s + EPISODE_GAP_S
         referee = Referee(tank, clock_offset_s=offset)
         self._events.clear()
@@ -179,8 +183,10 @@ class SimNode:
                     tank.arm.hold()      # the watchdog: stale commands never move the arm
                     holding = True
                     self.watchdog_holds += 1
-                if tank.time_s >= next_frame:
-                    next_frame += cam_period
+                if tank.time_s >= next_frame and (free_run or self._triggered.is_set()):
+                    # Free: on the camera's clock. Triggered: when asked, at most at its rate.
+                    next_frame = next_frame + cam_period if free_run else tank.time_s + cam_period
+                    self._triggered.clear()
                     if frames.error is not None:
                         raise RuntimeError(f"sim: the camera thread failed: {frames.error!r}")
                     frames.offer(seq, stamp_ns)

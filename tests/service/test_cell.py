@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import json
 import os
 import signal
+import time
 
 import numpy as np
 import pytest
@@ -98,7 +100,6 @@ def test_stop_holds_the_arm_and_activate_resumes(cell):
     wait_until(lambda: np.abs(msg.decode(next(client.samples("robot/state", 1, 3.0)))[1].qd).max() < 0.01,
                10, "the arm at rest after stop")
     q0 = _joints(client)
-    import time
     time.sleep(1.0)
     assert np.abs(_joints(client) - q0).max() < 2e-3
     assert client.call("controller/cmd/activate")["active"]
@@ -118,6 +119,22 @@ def test_malformed_messages_are_counted_and_dropped(cell):
     assert after["inputs"]["robot"]["ok"]
 
 
+def _perception_status(client: CellClient) -> dict:
+    return json.loads(next(client.samples("perception/status", 1, 5.0)))
+
+
+def test_the_camera_renders_the_frames_perception_asks_for(cell):
+    _, client = cell
+    wait_until(lambda: _healthy(client), 30, "robot and perception inputs healthy")
+    a = _perception_status(client)
+    time.sleep(2.0)
+    b = _perception_status(client)
+    asked, got = b["triggers"] - a["triggers"], b["frames"] - a["frames"]
+    assert asked >= 5, (a, b)
+    # Each frame was asked for: none more, none overwritten while perception was busy.
+    assert got <= asked + 1 and b["dropped"] == a["dropped"], (a, b)
+
+
 def test_perception_killed_then_restarted(cell):
     c, client = cell
     os.kill(c.procs["perceive"].pid, signal.SIGKILL)
@@ -125,6 +142,8 @@ def test_perception_killed_then_restarted(cell):
     s = wait_until(lambda: (s := _status(client)) and not s["inputs"]["perception"]["ok"] and s, 10,
                    "perception reported stale")
     assert s["state"] != "tracking"
+    # Nobody asks, the triggered camera is silent; the restarted node asks again (below).
+    assert list(client.samples("camera/wrist/rgbd", 1, 1.0)) == []
     tracks = s["counters"]["tracks"]
     c.start("perceive")
     wait_until(lambda: _healthy(client), 60, "perception back")
