@@ -7,6 +7,7 @@ gripper is symmetric, so yaw is unwrapped modulo pi.
 from __future__ import annotations
 
 from collections import deque
+from functools import lru_cache
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -208,12 +209,20 @@ def transition(order: int, dt: float) -> np.ndarray:
 def process_noise(order: int, dt: float, accel: float, z_accel: float, yaw_accel: float) -> np.ndarray:
     """Process noise over dt seconds, one white-noise block per axis."""
     noise = np.array([accel, accel, z_accel, yaw_accel]) ** 2
-    Q = np.zeros((4 * order, 4 * order))
-    for axis in range(4):
-        q = Q_discrete_white_noise(dim=order, dt=max(dt, 1e-6), var=noise[axis])
-        idx = [axis + 4 * j for j in range(order)]
-        Q[np.ix_(idx, idx)] = q
-    return Q
+    # The state is [p, v, (a)] with 4 axes each: axis a of derivative i sits at 4 i + a, so
+    # the blocks of all axes are one Kronecker product. It runs once a servo tick: filterpy's
+    # block at dt = 1 is scaled (entry i, j grows as dt^(4 - i - j)) instead of built anew,
+    # which as four calls was a third of the tick's Python time.
+    unit, powers = _unit_white_noise(order)
+    blocks = unit * max(dt, 1e-6) ** powers
+    n = 4 * order
+    return (blocks[:, None, :, None] * np.diag(noise)[None, :, None, :]).reshape(n, n)   # kron
+
+
+@lru_cache(maxsize=None)
+def _unit_white_noise(order: int) -> tuple[np.ndarray, np.ndarray]:
+    i = np.arange(order)
+    return Q_discrete_white_noise(dim=order, dt=1.0, var=1.0), 4.0 - i[:, None] - i[None, :]
 
 
 def measurement_noise(cfg: KalmanConfig, yaw: float) -> np.ndarray:

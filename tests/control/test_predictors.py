@@ -4,8 +4,10 @@ import numpy as np
 import pytest
 
 from dyngrasp.config import KalmanConfig
+from filterpy.common import Q_discrete_white_noise
+
 from dyngrasp.control.predictors import (KalmanPredictor, MomentumPredictor, make_predictor,
-                                         unwrap_half_turn)
+                                         process_noise, unwrap_half_turn)
 
 DT = 1 / 30
 
@@ -263,3 +265,19 @@ def test_imm_holds_a_straight_run_as_well_as_constant_velocity_and_gives_a_covar
     out = pred.predict(track[-1][0] + 0.4)
     assert out.covariance.shape == (3, 3) and np.all(np.linalg.eigvalsh(out.covariance) > 0)
     assert out.covariance[0, 0] > pred.predict(track[-1][0]).covariance[0, 0]   # grows ahead
+
+
+@pytest.mark.parametrize("order", [2, 3])
+@pytest.mark.parametrize("dt", [0.0, 0.002, 0.07, 1.5])
+def test_process_noise_is_filterpys_block_per_axis(order, dt):
+    sigmas = (0.3, 0.3, 0.1, 0.7)     # x, y, z, yaw
+    Q = process_noise(order, dt, 0.3, 0.1, 0.7)
+    for axis, sigma in enumerate(sigmas):
+        idx = [axis + 4 * j for j in range(order)]
+        expected = Q_discrete_white_noise(dim=order, dt=max(dt, 1e-6), var=sigma ** 2)
+        np.testing.assert_allclose(Q[np.ix_(idx, idx)], expected, rtol=1e-12, atol=0)
+    off = np.ones_like(Q, bool)
+    for axis in range(4):
+        idx = [axis + 4 * j for j in range(order)]
+        off[np.ix_(idx, idx)] = False
+    assert not Q[off].any()      # axes are independent
