@@ -89,6 +89,8 @@ class PerceiveNode:
                 time.sleep(0.002)        # truth is published just before its frame
                 if not self.truth.select(header.stamp_ns):
                     self.no_truth += 1
+                    if self._trigger is not None:
+                        self._ask_for_frame()
                     continue
             t0 = time.perf_counter()
             result = self.perception.detect(RGBDFrame(f.rgb, f.depth, f.K, f.base_T_cam, header.stamp_ns))
