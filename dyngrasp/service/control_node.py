@@ -70,6 +70,10 @@ class ControlNode:
         # Since start: the run's percentiles, not the last seconds'.
         self._tick_us = DurationHistogram(bin_width=10.0, max_value=50_000.0)
         self._frame_to_cmd_ms = DurationHistogram(bin_width=1.0, max_value=5_000.0)   # capture -> first command
+        # Its parts: capture -> grasps here (robot clock), the detector's compute, Algorithm 1's take-in.
+        self._arrival_ms = DurationHistogram(bin_width=1.0, max_value=5_000.0)
+        self._compute_ms = DurationHistogram(bin_width=1.0, max_value=5_000.0)
+        self._take_in_ms = DurationHistogram(bin_width=0.5, max_value=1_000.0)
         s = session
         self._subs = [s.declare_subscriber(k.robot_state, self.states),
                       s.declare_subscriber(k.grasps, self.grasps)]
@@ -180,7 +184,12 @@ class ControlNode:
                 with self._lock:
                     self._last_perception_wall = time.monotonic()
                     if self.active and self._robot_ok and self.cell.base_T_tcp_now is not None:
+                        # The newest state's stamp is the robot's clock now, to a servo period.
+                        self._arrival_ms.add((self._last_t * 1e9 - gh.stamp_ns) * 1e-6)
+                        self._compute_ms.add(result.compute_s * 1e3)
+                        t0 = time.perf_counter()
                         self.cell.perceive(result, self._last_t)
+                        self._take_in_ms.add((time.perf_counter() - t0) * 1e3)
                         self._fresh_frame_ns = gh.stamp_ns
         except BaseException as err:     # raised by the loop: a dead thread is not silent
             self._perceive_error = err
@@ -265,9 +274,18 @@ class ControlNode:
                            "perception": {"ok": now - self._last_perception_wall < self.cfg.service.perception_stale_s,
                                           "age_s": now - self._last_perception_wall,
                                           "frame_to_command_ms_p95": self._frame_to_cmd_ms.percentile(95),
+                                          "latency_ms": self._latency_percentiles(),
                                           **self.grasps.health()}},
                 "servo": {"status": self._servo_status, **self.servo_stats, **self._tick_percentiles()},
                 "bad_queries": self.bad_queries}
+
+    def _latency_percentiles(self) -> dict:
+        """Frame to command and its parts, p50 and p95 in ms: `arrival` (capture to the grasps
+        reaching this node: render, transport, the wait for the detector, its compute),
+        `compute` (the detector's own), `take_in` (Algorithm 1 taking the frame in)."""
+        parts = {"frame_to_command": self._frame_to_cmd_ms, "arrival": self._arrival_ms,
+                 "compute": self._compute_ms, "take_in": self._take_in_ms}
+        return {f"{name}_p{q}": h.percentile(q) for name, h in parts.items() for q in (50, 95)}
 
     def _tick_percentiles(self) -> dict:
         return {"tick_us_p50": self._tick_us.percentile(50), "tick_us_p99": self._tick_us.percentile(99)}

@@ -96,7 +96,10 @@ class _Health:
                 "controller_deadline_miss_rate": misses / ticks if ticks else None,
                 "controller_tick_us_p99": max(p99) if p99 else None,
                 "perception_hz": frames / seconds if seconds > 0 else None,
-                "frame_to_command_ms_p95": max(f2c) if f2c else None}
+                "frame_to_command_ms_p95": max(f2c) if f2c else None,
+                # The last controller's breakdown (a restarted one starts its percentiles afresh).
+                "latency_ms": next((c["inputs"]["perception"].get("latency_ms") for c in reversed(self.control)
+                                    if c), None)}
 
 
 # A CPU hog: one core busy until it is stopped or the bound passes (it never outlives a demo).

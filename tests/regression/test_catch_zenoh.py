@@ -40,8 +40,10 @@ def test_demo_over_zenoh_catches_fish(tmp_path):
     keys = {"episodes", "attempts", "catches", "attempt_success_rate", "object_success_rate",
             "time_to_grasp_s_median", "failures", "lost_tracks", "realtime_factor", "per_episode",
             "controller_states_skipped_rate", "controller_deadline_miss_rate",
-            "controller_tick_us_p99", "perception_hz", "frame_to_command_ms_p95", "node_restarts"}
+            "controller_tick_us_p99", "perception_hz", "frame_to_command_ms_p95", "node_restarts",
+            "latency_ms"}
     assert keys <= set(result)
+    assert result["latency_ms"]["frame_to_command_p95"] == result["frame_to_command_ms_p95"]
     caught = result["per_episode"][0]["fish_caught"]
     assert caught >= MIN_FISH_CAUGHT, done.stderr[-3000:]
     assert result["attempt_success_rate"] >= MIN_ATTEMPT_SUCCESS

@@ -62,8 +62,14 @@ def test_status_reports_the_inputs_and_counters(cell):
     # machine's first frames wait for compilation).
     wait_until(lambda: (_status(client) or {}).get("inputs", {}).get("perception", {})
                .get("frame_to_command_ms_p95") is not None, 30, "a frame used by a command")
-    f2c = client.status()["inputs"]["perception"]["frame_to_command_ms_p95"]
+    perception = client.status()["inputs"]["perception"]
+    f2c = perception["frame_to_command_ms_p95"]
     assert np.isfinite(f2c) and f2c > 0
+    # Its parts: a frame reaches Algorithm 1 before a command uses it, and its compute is in there.
+    lat = perception["latency_ms"]
+    assert lat["frame_to_command_p95"] == f2c
+    assert 0 < lat["compute_p50"] <= lat["arrival_p50"] + 1 <= lat["frame_to_command_p50"] + 2
+    assert lat["take_in_p50"] is not None
 
 
 def test_the_controller_tracks_and_attempts(cell):
