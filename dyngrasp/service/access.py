@@ -4,7 +4,7 @@ With `service.auth.users_file` set, every session authenticates with a user and 
 that file (Zenoh usrpwd) and every node enforces, on what it receives:
 - only `robot` (the robot process, `dyngrasp sim` here) publishes robot state, camera frames
   and truth; only `control` publishes robot
-  commands, status and events; only `perceive` publishes grasps;
+  commands, status and events; only `perceive` publishes grasps and camera triggers;
 - only `control` and the configured operators query `controller/cmd/**` and `controller/config`.
 """
 

@@ -2,8 +2,8 @@
 
 Frames that arrive while a frame is being processed are overwritten (newest only, counted).
 With `robot.camera.trigger: perception` the node asks the camera for each frame when it is
-ready for it (and again when none came within `RETRIGGER_S`), so it never reads a frame that
-waited for it.
+ready for it (and again when none came within `RETRIGGER_S` and 1.5 camera periods), so it
+never reads a frame that waited for it.
 `--perception oracle` is the ground-truth baseline: it also reads `sim/truth`, which only a
 simulated cell publishes.
 """
@@ -26,6 +26,7 @@ from dyngrasp.service.keys import CellKeys
 from dyngrasp.service.session import JSON, Inbox, to_json
 
 RETRIGGER_S = 0.1   # no frame this long after asking: ask again (a lost trigger, a camera restart)
+RETRIGGER_PERIODS = 1.5   # ... and at least this many camera periods (a slow camera is not lost)
 
 
 class PerceiveNode:
@@ -49,7 +50,11 @@ class PerceiveNode:
         self._pub_status = session.declare_publisher(k.perception_status, encoding=JSON)
         self._trigger = None
         if cfg.robot.camera.trigger == "perception":
-            self._trigger = session.declare_publisher(k.camera_trigger, express=True)
+            # Tiny and rare: a dropped trigger would cost a retrigger wait, so it is never dropped.
+            self._trigger = session.declare_publisher(k.camera_trigger, express=True,
+                                                      congestion_control=zenoh.CongestionControl.BLOCK,
+                                                      priority=zenoh.Priority.INTERACTIVE_HIGH)
+        self._retrigger_s = max(RETRIGGER_S, RETRIGGER_PERIODS / cfg.robot.camera.rate_hz)
         self._token = session.liveliness().declare_token(k.alive("perceive"))
         self.published = self.no_truth = self.triggers = self.unasked = 0
         self._compute_ms: deque[float] = deque(maxlen=100)
@@ -64,8 +69,10 @@ class PerceiveNode:
                 "triggers": self.triggers, "unasked": self.unasked,
                 "compute_ms_p50": float(np.median(self._compute_ms)) if self._compute_ms else None}
 
-    def _ask_for_frame(self) -> None:
-        if self.frames.take() is not None:    # here before it was asked for: too old
+    def _ask_for_frame(self, drop_waiting: bool = True) -> None:
+        """Ask the camera for a frame; `drop_waiting`: a frame already here came before it was
+        asked for (too old) and is dropped, counted."""
+        if drop_waiting and self.frames.take() is not None:
             self.unasked += 1
         self._trigger.put(b"")
         self.triggers += 1
@@ -79,10 +86,11 @@ class PerceiveNode:
             if time.monotonic() >= next_status:
                 next_status = time.monotonic() + 1.0
                 self._pub_status.put(to_json(self.status()))
-            got = self.frames.wait(RETRIGGER_S)
+            got = self.frames.wait(self._retrigger_s)
             if got is None:
-                if self._trigger is not None and time.monotonic() - self._asked_at >= RETRIGGER_S:
-                    self._ask_for_frame()
+                if self._trigger is not None and time.monotonic() - self._asked_at >= self._retrigger_s:
+                    # A frame that lands now answers the last trigger: keep it for the next wait.
+                    self._ask_for_frame(drop_waiting=False)
                 continue
             header, f = got
             if self.perception.name == "oracle" and not self.truth.select(header.stamp_ns):

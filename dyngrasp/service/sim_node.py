@@ -56,16 +56,17 @@ class FrameWorker:
         self._thread = threading.Thread(target=self._run, name="frames", daemon=True)
         self._thread.start()
 
-    def offer(self, seq: int, stamp_ns: int) -> None:
-        """Capture the physics now, if the last frame is done."""
+    def offer(self, seq: int, stamp_ns: int) -> bool:
+        """Capture the physics now, if the last frame is done; False (counted) if it is not."""
         if not self._idle.is_set():
             self.skipped += 1
-            return
+            return False
         mujoco.mj_copyData(self.snapshot, self.tank.model, self.tank.data)
         truth = to_json({"stamp_ns": stamp_ns, "fish": truth_to_json(self.tank.truth.fish())})
         self._job = (seq, stamp_ns, truth)
         self._idle.clear()
         self._go.set()
+        return True
 
     def _run(self) -> None:
         # A render is bulk work: at the physics loop's real-time priority it would hold the
@@ -185,11 +186,13 @@ class SimNode:
                     self.watchdog_holds += 1
                 if tank.time_s >= next_frame and (free_run or self._triggered.is_set()):
                     # Free: on the camera's clock. Triggered: when asked, at most at its rate.
-                    next_frame = next_frame + cam_period if free_run else tank.time_s + cam_period
-                    self._triggered.clear()
                     if frames.error is not None:
                         raise RuntimeError(f"sim: the camera thread failed: {frames.error!r}")
-                    frames.offer(seq, stamp_ns)
+                    if frames.offer(seq, stamp_ns):
+                        next_frame = next_frame + cam_period if free_run else tank.time_s + cam_period
+                        self._triggered.clear()    # a trigger is spent only on a frame that renders
+                    elif free_run:
+                        next_frame += cam_period   # free-running, that frame is skipped (counted)
                 self._pub_state.put(msg.encode(msg.RobotState(tank.arm.q, tank.arm.qd,
                                                               np.array([tank.gripper.width])),
                                                seq, stamp_ns, "base"))

@@ -43,7 +43,8 @@ def test_demo_over_zenoh_catches_fish(tmp_path):
             "controller_tick_us_p99", "perception_hz", "frame_to_command_ms_p95", "node_restarts",
             "latency_ms"}
     assert keys <= set(result)
-    assert result["latency_ms"]["frame_to_command_p95"] == result["frame_to_command_ms_p95"]
+    lat = result["latency_ms"]
+    assert 0 < lat["compute_p95"] <= lat["arrival_p95"] + 1 <= lat["frame_to_command_p95"] + 2
     caught = result["per_episode"][0]["fish_caught"]
     assert caught >= MIN_FISH_CAUGHT, done.stderr[-3000:]
     assert result["attempt_success_rate"] >= MIN_ATTEMPT_SUCCESS

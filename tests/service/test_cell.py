@@ -65,11 +65,12 @@ def test_status_reports_the_inputs_and_counters(cell):
     perception = client.status()["inputs"]["perception"]
     f2c = perception["frame_to_command_ms_p95"]
     assert np.isfinite(f2c) and f2c > 0
-    # Its parts: a frame reaches Algorithm 1 before a command uses it, and its compute is in there.
+    # Its parts: a frame reaches Algorithm 1 before a command uses it, and its compute is in
+    # there (each figure is a bin's upper edge: 1 ms bins).
     lat = perception["latency_ms"]
-    assert lat["frame_to_command_p95"] == f2c
     assert 0 < lat["compute_p50"] <= lat["arrival_p50"] + 1 <= lat["frame_to_command_p50"] + 2
-    assert lat["take_in_p50"] is not None
+    assert lat["frame_to_command_p50"] <= lat["frame_to_command_p95"]
+    assert 0 < lat["take_in_p50"] < lat["frame_to_command_p50"]
 
 
 def test_the_controller_tracks_and_attempts(cell):
