@@ -8,3 +8,4 @@ perception:
     seeds: 1024                       # the paper's M: a pile has 10x a tank frame's points
     shadow_check: true        # no finger inside what the view shows only the top of
     half_turn_average: true   # a second network pass on the cloud turned half a turn
+    geometry_only: true       # colours given cost grasps in a pile (weights/geometry_v4.md)

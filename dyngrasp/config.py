@@ -472,6 +472,10 @@ class LearnedDetectorConfig(_Section):
         "and average the two passes' grasp scores, widths and stable scores (test-time "
         "augmentation; the seeds, views and association features stay the first pass's). One "
         "more network pass a frame; on in configs/bin_picking.yaml."))
+    geometry_only: bool = Field(False, description=(
+        "The network sees no colours, whatever the caller passes (it is trained with colours "
+        "dropped); the association module's colour groups still read them. On in "
+        "configs/bin_picking.yaml, where colours given cost grasps."))
     threads: int = Field(2, ge=1, le=64, description="torch CPU threads.")
     association_weights: str | None = Field("weights/association_v3.pt", description=(
         "The temporal association module's checkpoint: its feature vectors become each "

@@ -133,9 +133,10 @@ class LearnedDetector:
         self.last_timing_ms, self.last_candidates = {}, 0
         if len(points) < MIN_POINTS:
             return GraspGroup(), empty
+        seen = np.zeros_like(colors) if cfg.geometry_only else colors   # what the network reads
         t0 = time.perf_counter()
         with torch.no_grad():
-            enc = encode(self.net, self.camera, points, colors)
+            enc = encode(self.net, self.camera, points, seen)
             obj = torch.softmax(enc.objectness, 1)[:, 1].numpy()
             gness = enc.graspness.numpy()
             ok = (obj > cfg.objectness_thresh) & (gness > cfg.graspness_thresh)
@@ -163,7 +164,7 @@ class LearnedDetector:
                 # The 2D backbone is not equivariant to the turn: the second pass is a second
                 # opinion on the same grasps, and the mean of the two ranked bins better.
                 tt = time.perf_counter()
-                turned = encode(self.net, self.camera, points * HALF_TURN.astype(points.dtype), colors)
+                turned = encode(self.net, self.camera, points * HALF_TURN.astype(points.dtype), seen)
                 s2, w2, st2, _, _ = grasp_head(self.net, turned, seeds, approaches * HALF_TURN)
                 scores, widths, stable = (scores + s2) / 2, (widths + w2) / 2, (stable + st2) / 2
                 turn_s = time.perf_counter() - tt

@@ -15,14 +15,14 @@ def test_shipped_config_loads():
     assert isinstance(load_config("configs/cell.yaml"), CellConfig)
 
 
-def test_the_bin_picking_preset_turns_on_the_two_pile_options():
+def test_the_bin_picking_preset_turns_on_the_pile_options():
     preset = load_config("configs/bin_picking.yaml")
     learned = preset.perception.learned
     assert preset.controller.tracker == "nearest"     # no association weights to compare
-    assert learned.shadow_check and learned.half_turn_average
+    assert learned.shadow_check and learned.half_turn_average and learned.geometry_only
     assert learned.weights == "weights/geometry_v4.pt" and learned.association_weights is None
     defaults = CellConfig().perception.learned
-    assert not (defaults.shadow_check or defaults.half_turn_average)
+    assert not (defaults.shadow_check or defaults.half_turn_average or defaults.geometry_only)
 
 
 def test_unknown_field_names_file_and_field(tmp_path):

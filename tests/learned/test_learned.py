@@ -253,6 +253,31 @@ def test_half_turn_average_keeps_grasps_on_the_fish_and_moves_their_scores():
     assert not (len(a) == len(plain) and np.allclose(a.scores, plain.scores))
 
 
+def test_geometry_only_ignores_the_colours_passed_but_association_still_reads_them():
+    """geometry_only: the same grasps whatever colours come in, the same as passing none; the
+    association inputs' colour groups are still the colours passed."""
+    from dyngrasp.config import PerceptionConfig
+    from dyngrasp.perception.detector import GraspDetector
+
+    def detector(geometry_only: bool) -> GraspDetector:   # fresh: seeds are drawn per call
+        cfg = LearnedDetectorConfig(geometry_only=geometry_only, association_weights=None)
+        return GraspDetector(PerceptionConfig(learned=cfg), "learned")
+
+    cloud, colors = fish_on_floor()
+    given = detector(True).get_grasp(cloud, colors)[0]
+    repainted = detector(True).get_grasp(cloud, np.full_like(colors, 0.5))[0]
+    none = detector(True).get_grasp(cloud, None)[0]
+    assert len(given) >= 2
+    assert np.array_equal(given.grasp_group_array, repainted.grasp_group_array)
+    assert np.array_equal(given.grasp_group_array, none.grasp_group_array)
+    seeing = detector(False).get_grasp(cloud, colors)[0]
+    assert not (len(seeing) == len(given) and np.allclose(seeing.scores, given.scores))
+    det = detector(True)
+    points, _ = det.prepare(cloud, colors)
+    _, inputs = det.detector.detect(points.points, points.colors)
+    assert inputs.color[..., 3:].max() > 0.5   # the colours passed, not the zeros the network saw
+
+
 def test_bad_inputs_are_clear_errors():
     det = LearnedDetector(net=GeometryNet(NetworkShape()))
     with pytest.raises(PerceptionInputError, match="NaN"):
