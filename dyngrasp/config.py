@@ -274,7 +274,9 @@ class AssociationTrackerConfig(_Section):
     gate: bool = Field(True, description=(
         "Only grasps within gate_m of the predicted target compete (beyond the paper: stops "
         "switches between two similar fish)."))
-    gate_m: float = Field(0.05, gt=0, le=1.0, description="Gate radius about the prediction (m).")
+    gate_m: float = Field(0.03, gt=0, le=1.0, description=(
+        "Gate radius about the prediction (m): 3 cm, the tolerance a track is judged by; 5 cm "
+        "let the track slide along a fish that geometry_v4 calls graspable end to end."))
     min_similarity: float = Field(0.5, ge=-1, le=1, description=(
         "Best cosine correspondence below this: the target is not in the frame."))
 

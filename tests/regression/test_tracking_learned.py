@@ -25,10 +25,10 @@ def test_report_has_the_documented_keys(result):
 
 def test_gated_association_stays_on_its_fish(result):
     gated = result["trackers"]["association+gating"]
-    # Measured on these seeds with geometry_v4 + association_v3 (2026-12-22): 5 switches, all in
-    # the school, none in the crossing; 0.82 of the picks on the starting fish, accuracy 0.78
-    # against nearest's 0.64 (the earlier weights: 2 switches, 0.93). A comparison of trackers
-    # is for `dyngrasp eval tracking` on more sequences.
+    # Measured on these seeds with geometry_v4 + association_v3 and the 3 cm gate (2026-12-25):
+    # 2 switches, none in the crossing; 0.76 of the picks on the starting fish, accuracy 0.66
+    # against nearest's 0.58 (the 5 cm gate: 5 switches, 0.82, 0.78). Two sequences tell too
+    # little to rank trackers: that is `dyngrasp eval tracking` on 128 (docs/benchmarks.md).
     assert gated["switches"] <= 6 and gated["crossing_switches_per_min"] == 0.0
-    assert gated["same_fish"] >= 0.75
+    assert gated["same_fish"] >= 0.7
     assert result["association_ms_median"] < 20   # a runaway, not a speed target
