@@ -38,6 +38,7 @@ from sim_fish.truth import truth_to_json
 EPISODE_GAP_S = 1.0   # robot clock jump between episodes: the controller sees a restart
 MAX_LAG_S = 0.1       # behind real time by more than this: drop the lag
 BEHIND_YIELD_S = 0.0002   # the loop's sleep on a step it is behind real time
+CLOSE_PATIENCE_S = 60.0   # how long a closing camera thread may take to finish its frame
 
 
 class FrameWorker:
@@ -88,9 +89,20 @@ class FrameWorker:
         finally:
             camera.close()
 
-    def close(self) -> None:
+    def close(self, patience_s: float = CLOSE_PATIENCE_S) -> None:
+        """Stop the thread and wait for it: its renderer must be done with the model before the
+        tank is freed. A low-priority render can starve behind another real-time process on
+        the same CPU (two cells on one machine): wait, and say so, rather than free it mid-frame."""
         self._stop.set()
-        self._thread.join(timeout=5)
+        waited = 0.0
+        while self._thread.is_alive() and waited < patience_s:
+            step = min(5.0, patience_s - waited)
+            self._thread.join(timeout=step)
+            waited += step
+            if self._thread.is_alive():
+                progress(f"sim: waiting for the camera thread to finish its frame ({waited:.0f} s)")
+        if self._thread.is_alive():
+            raise RuntimeError(f"sim: the camera thread did not finish within {patience_s:.0f} s")
 
 
 def episodes_log(report: Path) -> Path:
@@ -282,3 +294,5 @@ class SimNode:
         self._token.undeclare()
         for s in self._subs:
             s.undeclare()
+        for p in (self._pub_state, self._pub_rgbd, self._pub_truth, self._pub_events):
+            p.undeclare()   # before the session closes, not at the interpreter's exit
