@@ -25,16 +25,19 @@ from tests.service.cell import free_endpoint
 
 pytestmark = [pytest.mark.regression, pytest.mark.service]
 
-SEED, FISH, TIME_LIMIT_S = 1, 3, 90.0
-MIN_FISH_CAUGHT = 2
+# Two episodes: a real-time run is not a replay, and now and then a seed's fish end up where
+# the arm does not reach (seen: seed 1 alone caught 1 of 3 in 90 s with no track after 14 s,
+# perception at 29 Hz, in about one run of five; lockstep catches all three).
+SEED, EPISODES, FISH, TIME_LIMIT_S = 1, 2, 3, 90.0
+MIN_FISH_CAUGHT = 4   # of 6
 MIN_ATTEMPT_SUCCESS = 0.3
 
 
 def test_demo_over_zenoh_catches_fish(tmp_path):
     done = subprocess.run(
-        [sys.executable, "-m", "dyngrasp.cli", "demo", "--perception", "oracle", "--episodes", "1", "--seed", str(SEED),
+        [sys.executable, "-m", "dyngrasp.cli", "demo", "--perception", "oracle", "--episodes", str(EPISODES), "--seed", str(SEED),
          "--fish", str(FISH), "--time-limit", str(TIME_LIMIT_S), "--endpoint", free_endpoint(),
-         "--out", str(tmp_path), "--json"], capture_output=True, text=True, timeout=300)
+         "--out", str(tmp_path), "--json"], capture_output=True, text=True, timeout=480)
     assert done.returncode == 0, done.stderr[-3000:]
     result = json.loads(done.stdout.strip().splitlines()[-1])
     keys = {"episodes", "attempts", "catches", "attempt_success_rate", "object_success_rate",
@@ -45,8 +48,8 @@ def test_demo_over_zenoh_catches_fish(tmp_path):
     assert keys <= set(result)
     lat = result["latency_ms"]
     assert 0 < lat["compute_p95"] <= lat["arrival_p95"] + 1 <= lat["frame_to_command_p95"] + 2
-    caught = result["per_episode"][0]["fish_caught"]
-    assert caught >= MIN_FISH_CAUGHT, done.stderr[-3000:]
+    caught = sum(e["fish_caught"] for e in result["per_episode"])
+    assert len(result["per_episode"]) == EPISODES and caught >= MIN_FISH_CAUGHT, done.stderr[-3000:]
     assert result["attempt_success_rate"] >= MIN_ATTEMPT_SUCCESS
     assert result["malformed_commands"] == 0 and result["node_restarts"] == 0
     assert result["controller_ticks"] > 1000 and result["perception_hz"] > 1
