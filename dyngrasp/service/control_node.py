@@ -267,14 +267,15 @@ class ControlNode:
         ctrl, now = self.ctrl, time.monotonic()
         tgt = ctrl.target     # read once: the perception thread may clear it meanwhile
         target = tgt[:3, 3].tolist() if tgt is not None else None
+        latency = self._latency_percentiles()   # once: status runs on the servo thread
         return {"robot": self.cfg.name, **self._mode(), "time_s": self._last_t if np.isfinite(self._last_t) else None,
                 "target_xyz": target, "counters": dict(self.counters),
                 "inputs": {"robot": {"ok": self._robot_ok, "age_s": now - self._last_state_wall,
                                      **self.states.health()},
                            "perception": {"ok": now - self._last_perception_wall < self.cfg.service.perception_stale_s,
                                           "age_s": now - self._last_perception_wall,
-                                          "frame_to_command_ms_p95": self._frame_to_cmd_ms.percentile(95),
-                                          "latency_ms": self._latency_percentiles(),
+                                          "frame_to_command_ms_p95": latency["frame_to_command_p95"],
+                                          "latency_ms": latency,
                                           **self.grasps.health()}},
                 "servo": {"status": self._servo_status, **self.servo_stats, **self._tick_percentiles()},
                 "bad_queries": self.bad_queries}
