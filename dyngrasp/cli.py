@@ -98,6 +98,22 @@ def _train_geometry(args: argparse.Namespace) -> int:
     return 0
 
 
+def _train_distill(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from dyngrasp.config import DistillTrainConfig
+    from dyngrasp.learned.distill import distill
+    from dyngrasp.output import emit
+
+    cfg = load_config(args.config, DistillTrainConfig)
+    overrides = {k: v for k, v in (("init", args.init), ("out", args.out), ("steps", args.steps))
+                 if v is not None}
+    cfg = parse_config({**cfg.model_dump(), **overrides}, DistillTrainConfig, "train distill flags")
+    metrics = distill(cfg, progress=True, export=Path(args.export) if args.export else None)
+    emit(metrics, args.json, "dyngrasp train distill")
+    return 0
+
+
 def _train_association(args: argparse.Namespace) -> int:
     from pathlib import Path
 
@@ -414,6 +430,20 @@ def build_parser() -> argparse.ArgumentParser:
     geo.add_argument("--export", help="write the inference weights here when done")
     geo.add_argument("--json", action="store_true", help="print one JSON object last")
     geo.set_defaults(func=_train_geometry)
+
+    dis = tr_sub.add_parser(
+        "distill", help="a geometry module that reads no colours, taught by frozen geometry "
+                        "modules on views without labels; resumes from OUT/last.pt",
+        epilog="example:\n  dyngrasp train distill --config configs/geometry_v5.yaml "
+               "--export weights/geometry_v5.pt",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    dis.add_argument("--config", required=True, help="DistillTrainConfig YAML (teachers and recipe)")
+    dis.add_argument("--init", help="geometry weights the student starts from (overrides)")
+    dis.add_argument("--out", help="run folder (overrides the recipe's)")
+    dis.add_argument("--steps", type=int)
+    dis.add_argument("--export", help="write the inference weights here when done")
+    dis.add_argument("--json", action="store_true", help="print one JSON object last")
+    dis.set_defaults(func=_train_distill)
 
     asc = tr_sub.add_parser(
         "association", help="the temporal association module on the frozen geometry module's "

@@ -521,6 +521,38 @@ class GeometryTrainConfig(_Section):
     seed: int = 0
 
 
+class TeacherConfig(_Section):
+    """One teacher of `dyngrasp train distill` and the views it teaches on."""
+
+    weights: str = Field(..., description="Geometry weights of the teacher (frozen).")
+    data: str = Field(..., description="`dyngrasp data generate` folder of views (labels: false).")
+    colors: Literal["given", "none"] = Field("given", description=(
+        "The teacher reads the views' colours as rendered, or none (its geometry only mode)."))
+    share: float = Field(1.0, gt=0, le=1000, description="Relative chance a step draws from this folder.")
+
+
+class DistillTrainConfig(_Section):
+    """`dyngrasp train distill`: a geometry module (the student, reading no colours) trained
+    on its teachers' outputs over views without labels (configs/geometry_v5.yaml)."""
+
+    init: str = Field(..., description="Geometry weights the student starts from.")
+    teachers: tuple[TeacherConfig, ...] = Field(..., min_length=1)
+    out: str = Field("runs/distill", description="Checkpoints and metrics.jsonl go here.")
+    steps: int = Field(4000, ge=1, le=10_000_000)
+    lr: float = Field(3e-4, gt=0, le=1, description="Adam; poly decay to 0.")
+    poly_power: float = Field(0.9, ge=0, le=5)
+    seeds: int = Field(256, ge=8, le=4096, description="Teacher-graspable seeds per frame.")
+    explore_view_p: float = Field(0.3, ge=0, le=1, description=(
+        "Chance a seed's grasp head learns at a view drawn by the teacher's view scores, not its best."))
+    rotate_deg: float = Field(180.0, ge=0, le=180, description="Cloud turned about the camera axis.")
+    point_jitter_m: float = Field(0.001, ge=0, le=0.01)
+    validation_frames: int = Field(16, ge=0, le=10000, description="Held back from each folder.")
+    checkpoint_every: int = Field(250, ge=1)
+    log_every: int = Field(50, ge=1)
+    threads: int = Field(2, ge=1, le=64)
+    seed: int = 0
+
+
 class AssociationTrainConfig(_Section):
     """`dyngrasp train association` (configs/association_cpu.yaml is the default): the
     geometry module frozen, the association network trained on its dense grasps."""
@@ -591,6 +623,10 @@ class DataConfig(_Section):
         "out, and the crop keeps only what stands above the surface inside the walls (no "
         "background in the cloud at all, as in the tank's workspace crop)."))
     label_points: int = Field(256, ge=16, le=20000, description="Labelled surface points per shape.")
+    labels: bool = Field(True, description=(
+        "Label the grasps; False: views only (clouds, colours, seed region, which object each "
+        "point is), for `dyngrasp train distill`, whose teachers give the targets: minutes, "
+        "not the labels' hour."))
     range_m: tuple[PositiveFloat, PositiveFloat] = (0.25, 0.45)
     tilt_max_deg: float = Field(30.0, ge=0, le=60, description="Camera axis off straight down.")
     pair_step_m: float = Field(0.02, ge=0, le=0.2, description="Camera move between a pair's views.")

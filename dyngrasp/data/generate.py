@@ -107,6 +107,8 @@ class SceneGenerator:
         self.progress = progress
 
     def label_pool(self) -> None:
+        if not self.data.labels:
+            return
         (self.out / "pool").mkdir(parents=True, exist_ok=True)
         for k, obj in enumerate(tqdm(self.pool, desc="labelling objects", disable=not self.progress)):
             lab = self.labeler.label(obj.mesh, seed=k)
@@ -130,9 +132,9 @@ class SceneGenerator:
             # 5 mm obstacle models: the pads are 8 mm wide, and the pass scales with the points.
             placed = [SceneObject.place(self.pool[ids[i]].mesh, poses[i], OBSTACLE_SPACING_M)
                       for i in inside]
-            labs = [self.labels[ids[i]] for i in inside]
+            labs = [self.labels[ids[i]] for i in inside] if d.labels else []
             scene_labs = SceneLabeler(self.labeler.cfg, self.cfg.perception.gripper).label(
-                placed, labs, self.environment)
+                placed, labs, self.environment) if d.labels else []
             arrays: dict[str, np.ndarray] = {
                 "version": np.array(DATA_VERSION), "pool_ids": ids[inside].astype(np.int16),
                 "world_T_obj": poses[inside].astype(np.float32), "in_water": np.array(world.in_water),
@@ -184,7 +186,7 @@ class SceneGenerator:
             obj = np.where(np.isfinite(dist), owner[np.minimum(near, len(owner) - 1)], -1)
             label = np.zeros(len(pw), np.int16)
             gness = np.zeros(len(pw), np.float32)
-            for j, tree in enumerate(label_trees):
+            for j, tree in enumerate(label_trees):   # none when unlabelled
                 m = obj == j
                 if m.any():
                     label[m] = tree.query(pw[m])[1]
@@ -245,7 +247,7 @@ def generate(cfg: CellConfig, data: DataConfig, out: Path, progress: bool = True
             points += int(z["count"].sum())
     size = sum(p.stat().st_size for p in out.rglob("*.npz"))
     manifest = {"version": DATA_VERSION, "data": data.model_dump(mode="json"),
-                "labels": label_config(cfg, data).model_dump(mode="json"),
+                "labels": label_config(cfg, data).model_dump(mode="json") if data.labels else None,
                 "gripper": cfg.perception.gripper.model_dump(mode="json"),
                 "scenes": data.scenes, "frames": frames, "points": points,
                 "pool_objects": [o.name for o in gen.pool], "size_mb": size / 1e6,

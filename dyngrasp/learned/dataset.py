@@ -114,6 +114,9 @@ class GeometryDataset:
         if m.get("version") != DATA_VERSION:
             raise DyngraspError(f"{manifest}: data version {m.get('version')}, "
                                 f"expected {DATA_VERSION}; generate it again")
+        if m.get("labels") is None:
+            raise DyngraspError(f"{root}: views without labels (its data config has labels: false); "
+                                "it is a `dyngrasp train distill` folder")
         offset, frames = len(self.pool), len(self.frames)
         self.manifests.append(m)
         self.pool += [self._load_pool(root / "pool" / f"{k}.npz") for k in range(len(m["pool_objects"]))]

@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import time
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 import torch
@@ -74,43 +75,25 @@ def _total(losses: dict[str, torch.Tensor]) -> torch.Tensor:
 
 def evaluate(net: GeometryNet, data: GeometryDataset, frames: list[int], seeds_n: int,
              camera: VirtualCamera) -> dict[str, float]:
-    """Mean losses on frames (no augmentation, predicted views only)."""
-    net.eval()
+    """Mean losses on frames (no augmentation, predicted views only); `fit` calls it in eval
+    mode without gradients."""
     sums: dict[str, float] = {}
     rng = np.random.default_rng(0)
-    with torch.no_grad():
-        for f in frames:
-            for k, v in frame_losses(net, data, data.frames[f], seeds_n, 0.0, rng, camera).items():
-                sums[k] = sums.get(k, 0.0) + float(v)
-    net.train()
+    for f in frames:
+        for k, v in frame_losses(net, data, data.frames[f], seeds_n, 0.0, rng, camera).items():
+            sums[k] = sums.get(k, 0.0) + float(v)
     return {k: v / max(len(frames), 1) for k, v in sums.items()}
 
 
-def train(cfg: GeometryTrainConfig, progress: bool = True, export: Path | None = None) -> dict:
-    """Trains (from `cfg.init`'s weights when given; resuming from out/last.pt when there),
-    writes out/metrics.jsonl and checkpoints, and, with `export`, the inference weights there.
-    Returns the last metrics."""
-    torch.set_num_threads(cfg.threads)
-    torch.manual_seed(cfg.seed)
-    out = Path(cfg.out).expanduser()
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "config.json").write_text(json.dumps(cfg.model_dump(mode="json"), indent=2))
-    data = GeometryDataset([Path(d).expanduser() for d in cfg.data])
-    camera = VirtualCamera()
-    shape = NetworkShape(views=data.views, angles=data.angles, depths=data.depth_count)
-    net = GeometryNet(shape)
-    if cfg.init is not None:
-        start, _ = load_weights(cfg.init)
-        if start.shape != shape:
-            raise CheckpointError(f"{cfg.init}: network shape {start.shape} differs from the data's {shape}")
-        net.load_state_dict(start.state_dict())
+def fit(net: GeometryNet, cfg, out: Path, step_losses: Callable[[np.random.Generator], dict[str, torch.Tensor]],
+        validate: Callable[[], dict[str, float]], rng: np.random.Generator, progress: bool = True) -> dict:
+    """The training loop `train geometry` and `train distill` share: Adam at cfg.lr with poly
+    decay over cfg.steps, one frame's losses (`step_losses(rng)`) a step, resuming from
+    out/last.pt (rng then reseeded by the step), metrics to out/metrics.jsonl (validation at
+    each checkpoint). Returns the last metrics."""
     opt = torch.optim.Adam(net.parameters(), lr=cfg.lr)
     sched = torch.optim.lr_scheduler.LambdaLR(
         opt, lambda s: max(1 - s / cfg.steps, 0.0) ** cfg.poly_power)
-    rng = np.random.default_rng(cfg.seed)
-    order = rng.permutation(len(data.frames))
-    val = order[: min(cfg.validation_frames, len(order) - 1)].tolist()
-    train_frames = order[len(val):]
     last = out / "last.pt"
     step = resume_training(last, net, opt, sched, progress)
     if step:
@@ -121,9 +104,7 @@ def train(cfg: GeometryTrainConfig, progress: bool = True, export: Path | None =
     metrics: dict = {}
     net.train()
     while step < cfg.steps:
-        f = data.frames[int(train_frames[rng.integers(len(train_frames))])]
-        f = data.augmented(f, rng, cfg)
-        losses = frame_losses(net, data, f, cfg.seeds, cfg.explore_view_p, rng, camera)
+        losses = step_losses(rng)
         loss = _total(losses)
         opt.zero_grad()
         loss.backward()
@@ -139,7 +120,10 @@ def train(cfg: GeometryTrainConfig, progress: bool = True, export: Path | None =
                        **{f"train_{k}": v / n for k, v in running.items()}}
             running = {}
             if step % cfg.checkpoint_every == 0 or step == cfg.steps:
-                metrics.update({f"val_{k}": v for k, v in evaluate(net, data, val, cfg.seeds, camera).items()})
+                net.eval()
+                with torch.no_grad():
+                    metrics.update({f"val_{k}": v for k, v in validate().items()})
+                net.train()
                 save_training_state(last, net, opt, sched, step)
             log.write(json.dumps(metrics) + "\n")
             log.flush()
@@ -147,6 +131,46 @@ def train(cfg: GeometryTrainConfig, progress: bool = True, export: Path | None =
                 shown = " ".join(f"{k[6:]} {v:.4f}" for k, v in metrics.items() if k.startswith("train_"))
                 print(f"step {step}/{cfg.steps} ({metrics['elapsed_s']:.0f} s) {shown}", flush=True)
     log.close()
+    return metrics
+
+
+def start_run(cfg, init: str | None, shape: NetworkShape) -> tuple[Path, GeometryNet]:
+    """The run folder (its config.json written) and the network, from `init`'s weights when
+    given (their shape must be `shape`)."""
+    torch.set_num_threads(cfg.threads)
+    torch.manual_seed(cfg.seed)
+    out = Path(cfg.out).expanduser()
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "config.json").write_text(json.dumps(cfg.model_dump(mode="json"), indent=2))
+    net = GeometryNet(shape)
+    if init is not None:
+        start, _ = load_weights(init)
+        if start.shape != shape:
+            raise CheckpointError(f"{init}: network shape {start.shape} differs from the data's {shape}")
+        net.load_state_dict(start.state_dict())
+    return out, net
+
+
+def train(cfg: GeometryTrainConfig, progress: bool = True, export: Path | None = None) -> dict:
+    """Trains (from `cfg.init`'s weights when given; resuming from out/last.pt when there),
+    writes out/metrics.jsonl and checkpoints, and, with `export`, the inference weights there.
+    Returns the last metrics."""
+    data = GeometryDataset([Path(d).expanduser() for d in cfg.data])
+    camera = VirtualCamera()
+    out, net = start_run(cfg, cfg.init, NetworkShape(views=data.views, angles=data.angles,
+                                                     depths=data.depth_count))
+    rng = np.random.default_rng(cfg.seed)
+    order = rng.permutation(len(data.frames))
+    val = order[: min(cfg.validation_frames, len(order) - 1)].tolist()
+    train_frames = order[len(val):]
+
+    def step_losses(rng: np.random.Generator) -> dict[str, torch.Tensor]:
+        f = data.frames[int(train_frames[rng.integers(len(train_frames))])]
+        return frame_losses(net, data, data.augmented(f, rng, cfg), cfg.seeds, cfg.explore_view_p,
+                            rng, camera)
+
+    metrics = fit(net, cfg, out, step_losses, lambda: evaluate(net, data, val, cfg.seeds, camera),
+                  rng, progress)
     if export is not None:
         save_weights(export, net, {"depths_m": data.depths.tolist(),
                                    "data": [m.get("data") for m in data.manifests],

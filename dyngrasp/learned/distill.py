@@ -1,0 +1,168 @@
+"""`dyngrasp train distill`: a geometry module taught by frozen geometry modules on views
+without labels.
+
+Each folder of views has its teacher (weights, and whether it reads the views' colours). The
+student reads no colours (the bin-picking preset's geometry only) and learns every head the
+detector uses from its teacher's outputs on the same cloud: objectness (soft cross-entropy),
+graspness on the teacher's object points, view scores at the teacher's seeds, and at each
+seed's chosen view the grasp scores, widths and stable scores. Why: a teacher trained on one
+look carries a skill that later mixed data diluted (`geometry_v2` on procedural bins in its
+palette); given that look, it can hand the skill to a student that never sees colours.
+Camera frame throughout, as `pipeline`.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from scipy.spatial.transform import Rotation
+
+from dyngrasp.config import DistillTrainConfig, LearnedDetectorConfig, TeacherConfig
+from dyngrasp.exceptions import CheckpointError, DyngraspError
+from dyngrasp.learned.checkpoint import load_weights, save_weights
+from dyngrasp.learned.network import GeometryNet
+from dyngrasp.learned.pipeline import encode, grasp_head, templates
+from dyngrasp.learned.raster import VirtualCamera
+from dyngrasp.learned.sampling import farthest_points
+from dyngrasp.learned.train import fit, start_run
+
+# Inference's seed thresholds: the student learns the grasps the teacher would sample.
+_DETECTOR = LearnedDetectorConfig()
+WIDTH_SCORE = 0.1   # a teacher's width is taught where its grasp scores at least this
+
+
+@dataclass(frozen=True)
+class View:
+    """One unlabelled view: its cloud as the detector sees it (camera frame)."""
+
+    points: np.ndarray   # (N, 3) float32
+    colors: np.ndarray   # (N, 3) float32 in [0, 1]
+    region: np.ndarray   # (N,) bool: where seeds may be
+
+
+def load_views(root: Path) -> list[View]:
+    """The views of a `data generate` folder (labels or not)."""
+    manifest = root / "manifest.json"
+    if not manifest.exists():
+        raise DyngraspError(f"{root}: no manifest.json; make the views with `dyngrasp data generate`")
+    views = []
+    for s in range(json.loads(manifest.read_text())["scenes"]):
+        with np.load(root / "scenes" / f"{s}.npz") as z:
+            if len(z["count"]) == 0:
+                continue
+            ends = np.cumsum(z["count"])
+            pts, cols, reg = z["points"], z["colors"], z["region"]
+            for a, b in zip(ends - z["count"], ends):
+                views.append(View(pts[a:b].astype(np.float32), cols[a:b].astype(np.float32) / 255,
+                                  reg[a:b].copy()))
+    if not views:
+        raise DyngraspError(f"{root}: no views")
+    return views
+
+
+class Teacher:
+    """A frozen geometry module and the views it teaches on."""
+
+    def __init__(self, cfg: TeacherConfig):
+        self.cfg = cfg
+        net, self.meta = load_weights(cfg.weights)
+        self.net = net.for_inference()
+        self.views = load_views(Path(cfg.data).expanduser())
+
+    def colors(self, view: View) -> np.ndarray:
+        return view.colors if self.cfg.colors == "given" else np.zeros_like(view.colors)
+
+
+def turned(view: View, rng: np.random.Generator, rotate_deg: float, jitter_m: float) -> View:
+    """The view turned about the camera axis and jittered (teacher and student see the same cloud)."""
+    R = Rotation.from_rotvec([0, 0, np.radians(rng.uniform(-rotate_deg, rotate_deg))]).as_matrix()
+    pts = view.points @ R.T.astype(np.float32) + rng.normal(0, jitter_m, view.points.shape).astype(np.float32)
+    return View(pts, view.colors, view.region)
+
+
+def distill_losses(student: GeometryNet, teacher: Teacher, view: View, seeds_n: int, explore_p: float,
+                   rng: np.random.Generator, camera: VirtualCamera) -> dict[str, torch.Tensor]:
+    """The student's losses against the teacher's outputs on one view."""
+    with torch.no_grad():
+        t = encode(teacher.net, camera, view.points, teacher.colors(view))
+        t_obj = torch.softmax(t.objectness, 1)[:, 1]
+    s = encode(student, camera, view.points, np.zeros_like(view.colors))
+    logp = F.log_softmax(s.objectness, 1)
+    out = {"objectness": -(t_obj * logp[:, 1] + (1 - t_obj) * logp[:, 0]).mean()}
+    is_obj = t_obj > _DETECTOR.objectness_thresh
+    out["graspness"] = F.smooth_l1_loss(s.graspness[is_obj], t.graspness[is_obj]) if is_obj.any() \
+        else s.graspness.sum() * 0
+    ok = is_obj.numpy() & (t.graspness.numpy() > _DETECTOR.graspness_thresh) & view.region
+    cand = np.flatnonzero(ok)
+    if len(cand) == 0:
+        return out
+    seeds = cand[farthest_points(view.points[cand], seeds_n, rng)]
+    idx = torch.from_numpy(seeds)
+    with torch.no_grad():
+        t_views = teacher.net.views(t.feats[idx])
+    out["view"] = F.smooth_l1_loss(student.views(s.feats[idx]), t_views)
+    chosen = t_views.argmax(dim=1).numpy()
+    for i in np.flatnonzero(rng.uniform(size=len(seeds)) < explore_p):
+        p = torch.clamp(t_views[i], min=0).numpy() ** 2
+        if p.sum() > 0:
+            chosen[i] = rng.choice(len(p), p=p / p.sum())
+    approaches = -templates(student.shape.views)[chosen]
+    with torch.no_grad():
+        ts, tw, tst, _, _ = grasp_head(teacher.net, t, seeds, approaches)
+    ss, sw, sst, _, _ = grasp_head(student, s, seeds, approaches)
+    ts = ts.clamp(0, 1)
+    out["score"] = F.smooth_l1_loss(ss, ts)
+    holds = ts > WIDTH_SCORE
+    out["width"] = F.smooth_l1_loss(sw[holds] * 10, tw[holds] * 10) if holds.any() else sw.sum() * 0
+    out["stable"] = F.smooth_l1_loss(torch.sigmoid(sst), torch.sigmoid(tst))
+    return out
+
+
+def distill(cfg: DistillTrainConfig, progress: bool = True, export: Path | None = None) -> dict:
+    """Trains the student from `cfg.init` (resuming from out/last.pt when there), writes
+    out/metrics.jsonl and checkpoints and, with `export`, the inference weights there.
+    Returns the last metrics."""
+    teachers = [Teacher(t) for t in cfg.teachers]
+    start, meta = load_weights(cfg.init)
+    for t in teachers:
+        if t.net.shape != start.shape:
+            raise CheckpointError(f"{t.cfg.weights}: network shape {t.net.shape} differs from "
+                                  f"the student's ({cfg.init}) {start.shape}")
+    out, net = start_run(cfg, cfg.init, start.shape)
+    camera = VirtualCamera()
+    rng = np.random.default_rng(cfg.seed)
+    held = [rng.permutation(len(t.views)) for t in teachers]
+    n_val = [min(cfg.validation_frames, len(h) - 1) for h in held]
+    share = np.array([t.cfg.share for t in teachers])
+    share = share / share.sum()
+    if progress:
+        for t in teachers:
+            print(f"teacher {t.cfg.weights} ({t.cfg.colors} colours): {len(t.views)} views of "
+                  f"{t.cfg.data}", flush=True)
+
+    def step_losses(r: np.random.Generator) -> dict[str, torch.Tensor]:
+        k = int(r.choice(len(teachers), p=share))
+        f = held[k][n_val[k] + r.integers(len(held[k]) - n_val[k])]
+        view = turned(teachers[k].views[int(f)], r, cfg.rotate_deg, cfg.point_jitter_m)
+        return distill_losses(net, teachers[k], view, cfg.seeds, cfg.explore_view_p, r, camera)
+
+    def validate() -> dict[str, float]:
+        sums: dict[str, float] = {}
+        r = np.random.default_rng(0)
+        for k, t in enumerate(teachers):
+            for f in held[k][: n_val[k]]:
+                for name, v in distill_losses(net, t, t.views[int(f)], cfg.seeds, 0.0, r, camera).items():
+                    sums[f"{k}_{name}"] = sums.get(f"{k}_{name}", 0.0) + float(v) / max(n_val[k], 1)
+        return sums
+
+    metrics = fit(net, cfg, out, step_losses, validate, rng, progress)
+    if export is not None:
+        save_weights(export, net, {"depths_m": meta["depths_m"], "recipe": cfg.model_dump(mode="json"),
+                                   "teachers": [t.cfg.model_dump(mode="json") for t in teachers],
+                                   "frames": sum(len(t.views) for t in teachers), "metrics": metrics})
+    return metrics
