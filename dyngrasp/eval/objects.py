@@ -25,6 +25,9 @@ TRAINING_KINDS = (*PROCEDURAL_KINDS, "plate", "superquadric")
 # pybullet's random_urdfs: training draws only from the first 600, evaluation from the next 100.
 RANDOM_URDF_SPLITS = {"train": range(0, 600), "validation": range(600, 700)}
 RANDOM_URDF_SCALE = 0.015   # the URDFs' own <mesh scale>: mesh units to metres
+# Folders whose mesh cannot be used (pybullet 3.2): never drawn; a draw that falls on one
+# takes the next of the same stream instead, so earlier draws that missed them stay the same.
+RANDOM_URDF_UNUSABLE = {168: "its .obj has no triangles"}
 RANDOM_URDF_STREAM = 6_000_007
 # CoACD settings: 2-5 s a random_urdfs mesh (its defaults: 10-25 s), 4-10 parts.
 COACD_OPTIONS = {"threshold": 0.1, "mcts_iterations": 50, "mcts_max_depth": 2, "preprocess_resolution": 30}
@@ -102,18 +105,26 @@ def random_urdfs_folder() -> Path:
     return Path(pybullet_data.getDataPath()) / "random_urdfs"
 
 
-def random_urdf_objects(split: str, count: int | None = None, seed: int = 0) -> list[EvalObject]:
-    """Meshes of pybullet's `random_urdfs` split ("train": 000-599, "validation": 600-699) at
-    their URDFs' own scale (mesh units x 0.015 = metres); `count` of them drawn by `seed`, or all."""
+def random_urdf_indices(split: str, count: int | None = None, seed: int = 0) -> np.ndarray:
+    """Folder numbers of pybullet's `random_urdfs` split ("train": 000-599, "validation":
+    600-699): `count` of them drawn by `seed`, or all, sorted; never `RANDOM_URDF_UNUSABLE`."""
     if split not in RANDOM_URDF_SPLITS:
         raise DyngraspError(f"random_urdfs split {split!r}: one of {sorted(RANDOM_URDF_SPLITS)}")
-    indices = np.array(RANDOM_URDF_SPLITS[split])
-    if count is not None:
-        rng = np.random.default_rng([RANDOM_URDF_STREAM, seed])
-        indices = np.sort(rng.choice(indices, size=min(count, len(indices)), replace=False))
+    usable = np.array([i for i in RANDOM_URDF_SPLITS[split] if i not in RANDOM_URDF_UNUSABLE])
+    if count is None:
+        return usable
+    rng = np.random.default_rng([RANDOM_URDF_STREAM, seed])
+    drawn = rng.choice(np.array(RANDOM_URDF_SPLITS[split]), size=min(count, len(usable)), replace=False)
+    kept = np.array([i for i in drawn if i not in RANDOM_URDF_UNUSABLE], int)
+    extra = rng.choice(np.setdiff1d(usable, kept), size=len(drawn) - len(kept), replace=False)
+    return np.sort(np.concatenate([kept, extra]))
+
+
+def random_urdf_objects(split: str, count: int | None = None, seed: int = 0) -> list[EvalObject]:
+    """The meshes of `random_urdf_indices` at their URDFs' own scale (mesh units x 0.015 = metres)."""
     root = random_urdfs_folder()
     return [_centred(f"urdf{i:03d}", _load_mesh(root / f"{i:03d}" / f"{i:03d}.obj", RANDOM_URDF_SCALE))
-            for i in indices]
+            for i in random_urdf_indices(split, count, seed)]
 
 
 def _load_mesh(path: Path, scale: float) -> trimesh.Trimesh:

@@ -6,7 +6,8 @@ import pytest
 from dyngrasp.config import CellConfig, parse_config
 from dyngrasp.data.appearance import PALETTE, Appearance
 from dyngrasp.eval.bin_world import build_bin_xml
-from dyngrasp.eval.objects import (MAX_SIZE_M, MIN_SIZE_M, RANDOM_URDF_SPLITS, procedural_objects,
+from dyngrasp.eval.objects import (MAX_SIZE_M, MIN_SIZE_M, RANDOM_URDF_SPLITS, RANDOM_URDF_STREAM,
+                                   RANDOM_URDF_UNUSABLE, procedural_objects, random_urdf_indices,
                                    random_urdf_objects)
 from dyngrasp.exceptions import DyngraspError
 from dyngrasp.geometry import make_T
@@ -24,6 +25,25 @@ def test_random_urdfs_splits_are_disjoint_and_in_metres():
         assert MIN_SIZE_M <= o.mesh.extents.max() <= MAX_SIZE_M and o.mesh.extents.max() < 0.2
     with pytest.raises(DyngraspError, match="split 'test'"):
         random_urdf_objects("test")
+
+
+def test_a_draw_never_holds_an_unusable_mesh_and_others_keep_their_draws():
+    """Folder 168 has no triangles: a draw that falls on it takes another mesh, and a draw
+    that does not is the one it always was."""
+    split = np.array(RANDOM_URDF_SPLITS["train"])
+    hit = miss = 0
+    for seed in range(60):
+        got = random_urdf_indices("train", 80, seed)
+        assert len(set(got)) == 80 and not set(got) & set(RANDOM_URDF_UNUSABLE)
+        before = np.sort(np.random.default_rng([RANDOM_URDF_STREAM, seed]).choice(split, 80, replace=False))
+        if 168 in before:
+            hit += 1
+            assert len(set(before) - set(got)) == 1
+        else:
+            miss += 1
+            assert np.array_equal(got, before)
+    assert hit and miss
+    assert 168 not in random_urdf_indices("train") and len(random_urdf_indices("validation")) == 100
 
 
 def test_random_looks_are_seeded_and_leave_the_palette():
