@@ -544,6 +544,11 @@ class DistillTrainConfig(_Section):
     seeds: int = Field(256, ge=8, le=4096, description="Teacher-graspable seeds per frame.")
     explore_view_p: float = Field(0.3, ge=0, le=1, description=(
         "Chance a seed's grasp head learns at a view drawn by the teacher's view scores, not its best."))
+    rank_weight: float = Field(1.0, ge=0, le=100, description=(
+        "Weight of the ranking loss: the student's order of a view's seeds by their best grasp "
+        "(score x (1 - stable), the detector's) against the teacher's, a KL divergence of the "
+        "two softmaxes. 0: off."))
+    rank_temperature: float = Field(0.05, gt=0, le=1, description="Of those softmaxes (score units).")
     rotate_deg: float = Field(180.0, ge=0, le=180, description="Cloud turned about the camera axis.")
     point_jitter_m: float = Field(0.001, ge=0, le=0.01)
     validation_frames: int = Field(16, ge=0, le=10000, description="Held back from each folder.")

@@ -85,9 +85,17 @@ def turned(view: View, rng: np.random.Generator, rotate_deg: float, jitter_m: fl
     return View(pts, view.colors, view.region)
 
 
+def best_grasp(scores: torch.Tensor, stable_logits: torch.Tensor) -> torch.Tensor:
+    """(M,) each seed's best grasp by the detector's ranking, score x (1 - stable)."""
+    return (scores * (1 - torch.sigmoid(stable_logits))[:, :, None]).amax(dim=(1, 2))
+
+
 def distill_losses(student: GeometryNet, teacher: Teacher, view: View, seeds_n: int, explore_p: float,
-                   rng: np.random.Generator, camera: VirtualCamera) -> dict[str, torch.Tensor]:
-    """The student's losses against the teacher's outputs on one view."""
+                   rng: np.random.Generator, camera: VirtualCamera, temperature: float = 0.05
+                   ) -> dict[str, torch.Tensor]:
+    """The student's losses against the teacher's outputs on one view; "rank" is the KL
+    divergence of the seeds' softmax by best grasp (`best_grasp` / temperature), the
+    teacher's from the student's: which grasp a frame ranks first is what a pick executes."""
     with torch.no_grad():
         t = encode(teacher.net, camera, view.points, teacher.colors(view))
         t_obj = torch.softmax(t.objectness, 1)[:, 1]
@@ -120,6 +128,9 @@ def distill_losses(student: GeometryNet, teacher: Teacher, view: View, seeds_n: 
     holds = ts > WIDTH_SCORE
     out["width"] = F.smooth_l1_loss(sw[holds] * 10, tw[holds] * 10) if holds.any() else sw.sum() * 0
     out["stable"] = F.smooth_l1_loss(torch.sigmoid(sst), torch.sigmoid(tst))
+    t_rank = torch.softmax(best_grasp(ts, tst) / temperature, 0)
+    s_rank = torch.log_softmax(best_grasp(ss, sst) / temperature, 0)
+    out["rank"] = (t_rank * (torch.log(t_rank.clamp(min=1e-12)) - s_rank)).sum()
     return out
 
 
@@ -149,18 +160,20 @@ def distill(cfg: DistillTrainConfig, progress: bool = True, export: Path | None 
         k = int(r.choice(len(teachers), p=share))
         f = held[k][n_val[k] + r.integers(len(held[k]) - n_val[k])]
         view = turned(teachers[k].views[int(f)], r, cfg.rotate_deg, cfg.point_jitter_m)
-        return distill_losses(net, teachers[k], view, cfg.seeds, cfg.explore_view_p, r, camera)
+        return distill_losses(net, teachers[k], view, cfg.seeds, cfg.explore_view_p, r, camera,
+                              cfg.rank_temperature)
 
     def validate() -> dict[str, float]:
         sums: dict[str, float] = {}
         r = np.random.default_rng(0)
         for k, t in enumerate(teachers):
             for f in held[k][: n_val[k]]:
-                for name, v in distill_losses(net, t, t.views[int(f)], cfg.seeds, 0.0, r, camera).items():
+                for name, v in distill_losses(net, t, t.views[int(f)], cfg.seeds, 0.0, r, camera,
+                                              cfg.rank_temperature).items():
                     sums[f"{k}_{name}"] = sums.get(f"{k}_{name}", 0.0) + float(v) / max(n_val[k], 1)
         return sums
 
-    metrics = fit(net, cfg, out, step_losses, validate, rng, progress)
+    metrics = fit(net, cfg, out, step_losses, validate, rng, progress, {"rank": cfg.rank_weight})
     if export is not None:
         save_weights(export, net, {"depths_m": meta["depths_m"], "recipe": cfg.model_dump(mode="json"),
                                    "teachers": [t.cfg.model_dump(mode="json") for t in teachers],

@@ -69,8 +69,8 @@ def frame_losses(net: GeometryNet, data: GeometryDataset, frame: Frame, seeds_n:
     return out
 
 
-def _total(losses: dict[str, torch.Tensor]) -> torch.Tensor:
-    return sum(WEIGHTS[k] * v for k, v in losses.items())
+def _total(losses: dict[str, torch.Tensor], weights: dict[str, float]) -> torch.Tensor:
+    return sum(weights[k] * v for k, v in losses.items())
 
 
 def evaluate(net: GeometryNet, data: GeometryDataset, frames: list[int], seeds_n: int,
@@ -86,11 +86,14 @@ def evaluate(net: GeometryNet, data: GeometryDataset, frames: list[int], seeds_n
 
 
 def fit(net: GeometryNet, cfg, out: Path, step_losses: Callable[[np.random.Generator], dict[str, torch.Tensor]],
-        validate: Callable[[], dict[str, float]], rng: np.random.Generator, progress: bool = True) -> dict:
+        validate: Callable[[], dict[str, float]], rng: np.random.Generator, progress: bool = True,
+        extra_weights: dict[str, float] | None = None) -> dict:
     """The training loop `train geometry` and `train distill` share: Adam at cfg.lr with poly
     decay over cfg.steps, one frame's losses (`step_losses(rng)`) a step, resuming from
     out/last.pt (rng then reseeded by the step), metrics to out/metrics.jsonl (validation at
-    each checkpoint). Returns the last metrics."""
+    each checkpoint). The total loss weighs GSNet's terms by WEIGHTS and any others by
+    extra_weights. Returns the last metrics."""
+    weights = {**WEIGHTS, **(extra_weights or {})}
     opt = torch.optim.Adam(net.parameters(), lr=cfg.lr)
     sched = torch.optim.lr_scheduler.LambdaLR(
         opt, lambda s: max(1 - s / cfg.steps, 0.0) ** cfg.poly_power)
@@ -105,7 +108,7 @@ def fit(net: GeometryNet, cfg, out: Path, step_losses: Callable[[np.random.Gener
     net.train()
     while step < cfg.steps:
         losses = step_losses(rng)
-        loss = _total(losses)
+        loss = _total(losses, weights)
         opt.zero_grad()
         loss.backward()
         opt.step()

@@ -89,3 +89,22 @@ def test_a_teacher_of_another_shape_is_refused_by_name(views, tmp_path):
         TeacherConfig(weights=str(tmp_path / "small.pt"), data=str(out)),)})
     with pytest.raises(CheckpointError, match="small.pt: network shape"):
         distill(cfg, progress=False)
+
+
+def test_a_student_equal_to_its_teacher_has_nothing_to_learn(views):
+    """Same weights, same (no) colours: grasp, view and rank losses (all but the scores the
+    teacher's clamp to [0, 1] moves) vanish; a student with other weights ranks the seeds
+    otherwise."""
+    from dyngrasp.learned import distill as d
+
+    out, _ = views
+    teacher = d.Teacher(TeacherConfig(weights="weights/geometry_v4.pt", data=str(out), colors="none"))
+    same, _ = load_weights("weights/geometry_v4.pt")
+    other, _ = load_weights("weights/geometry_v1.pt")
+    view, cam = teacher.views[0], d.VirtualCamera()
+    with torch.no_grad():
+        a = d.distill_losses(same.eval(), teacher, view, 64, 0.0, np.random.default_rng(0), cam)
+        b = d.distill_losses(other.eval(), teacher, view, 64, 0.0, np.random.default_rng(0), cam)
+    for k in ("graspness", "view", "width", "stable", "rank"):
+        assert float(a[k]) < 1e-6, k
+    assert float(b["rank"]) > 0.01 and float(b["score"]) > 10 * float(a["score"])
