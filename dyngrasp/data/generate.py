@@ -18,7 +18,9 @@ draws its own look (object, bin and table colours, light; `data/appearance.py`) 
 config asks for the fixed palette. With `surface_fraction`, some scenes are the fish tank's
 case: deep water, objects floating with their tops out, and a cloud of only what stands above
 the surface (a cloud with no background in it). Views come in adjacent pairs (the second a small step from
-the first) for the temporal association module.
+the first) for the temporal association module. With `labels: false` nothing is labelled
+(no pool/, no label arrays in use, the manifest's labels null): views for `dyngrasp train
+distill`, whose teachers give the targets.
 """
 
 from __future__ import annotations
