@@ -82,52 +82,48 @@ def _data_generate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _train_geometry(args: argparse.Namespace) -> int:
+def _recipe(args: argparse.Namespace, model, flags: tuple[str, ...], command: str):
+    """A `train` command's recipe: its --config file with the flags given (same names as the
+    fields) laid over it, validated once."""
+    cfg = load_config(args.config, model)
+    overrides = {k: getattr(args, k) for k in flags if getattr(args, k) is not None}
+    return parse_config({**cfg.model_dump(), **overrides}, model, f"{command} flags")
+
+
+def _export(args: argparse.Namespace):
     from pathlib import Path
 
-    from dyngrasp.config import GeometryTrainConfig
-    from dyngrasp.output import emit
-    from dyngrasp.learned.train import train
+    return Path(args.export) if args.export else None
 
-    cfg = load_config(args.config, GeometryTrainConfig)
-    overrides = {k: v for k, v in (("data", args.data), ("init", args.init), ("out", args.out),
-                                   ("steps", args.steps)) if v is not None}
-    cfg = parse_config({**cfg.model_dump(), **overrides}, GeometryTrainConfig, "train geometry flags")
-    metrics = train(cfg, progress=True, export=Path(args.export) if args.export else None)
-    emit(metrics, args.json, "dyngrasp train geometry")
+
+def _train_geometry(args: argparse.Namespace) -> int:
+    from dyngrasp.config import GeometryTrainConfig
+    from dyngrasp.learned.train import train
+    from dyngrasp.output import emit
+
+    cfg = _recipe(args, GeometryTrainConfig, ("data", "init", "out", "steps"), "train geometry")
+    emit(train(cfg, progress=True, export=_export(args)), args.json, "dyngrasp train geometry")
     return 0
 
 
 def _train_distill(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
     from dyngrasp.config import DistillTrainConfig
     from dyngrasp.learned.distill import distill
     from dyngrasp.output import emit
 
-    cfg = load_config(args.config, DistillTrainConfig)
-    overrides = {k: v for k, v in (("init", args.init), ("out", args.out), ("steps", args.steps))
-                 if v is not None}
-    cfg = parse_config({**cfg.model_dump(), **overrides}, DistillTrainConfig, "train distill flags")
-    metrics = distill(cfg, progress=True, export=Path(args.export) if args.export else None)
-    emit(metrics, args.json, "dyngrasp train distill")
+    cfg = _recipe(args, DistillTrainConfig, ("init", "out", "steps"), "train distill")
+    emit(distill(cfg, progress=True, export=_export(args)), args.json, "dyngrasp train distill")
     return 0
 
 
 def _train_association(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
     from dyngrasp.association.train import train
     from dyngrasp.config import AssociationTrainConfig
     from dyngrasp.output import emit
 
-    cfg = load_config(args.config, AssociationTrainConfig)
-    overrides = {k: v for k, v in (("data", args.data), ("out", args.out), ("steps", args.steps),
-                                   ("fish_sequences", args.fish_sequences)) if v is not None}
-    cfg = parse_config({**cfg.model_dump(), **overrides}, AssociationTrainConfig,
-                       "train association flags")
-    metrics = train(cfg, load_config(args.cell_config), progress=True,
-                    export=Path(args.export) if args.export else None)
+    cfg = _recipe(args, AssociationTrainConfig, ("data", "out", "steps", "fish_sequences"),
+                  "train association")
+    metrics = train(cfg, load_config(args.cell_config), progress=True, export=_export(args))
     emit(metrics, args.json, "dyngrasp train association")
     return 0
 
@@ -336,6 +332,14 @@ def _call(args: argparse.Namespace) -> int:
     return 0
 
 
+def _run_flags(p: argparse.ArgumentParser) -> None:
+    """The flags every `train` command takes beside its recipe's own."""
+    p.add_argument("--out", help="run folder (overrides the recipe's)")
+    p.add_argument("--steps", type=int)
+    p.add_argument("--export", help="write the inference weights here when done")
+    p.add_argument("--json", action="store_true", help="print one JSON object last")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="dyngrasp", description=__doc__, epilog=EPILOG,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -425,10 +429,7 @@ def build_parser() -> argparse.ArgumentParser:
     geo.add_argument("--config", required=True, help="GeometryTrainConfig YAML (the recipe)")
     geo.add_argument("--data", nargs="+", help="data folder(s) (override the recipe's)")
     geo.add_argument("--init", help="geometry weights to start from (fine-tuning; overrides)")
-    geo.add_argument("--out", help="run folder (overrides the recipe's)")
-    geo.add_argument("--steps", type=int)
-    geo.add_argument("--export", help="write the inference weights here when done")
-    geo.add_argument("--json", action="store_true", help="print one JSON object last")
+    _run_flags(geo)
     geo.set_defaults(func=_train_geometry)
 
     dis = tr_sub.add_parser(
@@ -439,10 +440,7 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter)
     dis.add_argument("--config", required=True, help="DistillTrainConfig YAML (teachers and recipe)")
     dis.add_argument("--init", help="geometry weights the student starts from (overrides)")
-    dis.add_argument("--out", help="run folder (overrides the recipe's)")
-    dis.add_argument("--steps", type=int)
-    dis.add_argument("--export", help="write the inference weights here when done")
-    dis.add_argument("--json", action="store_true", help="print one JSON object last")
+    _run_flags(dis)
     dis.set_defaults(func=_train_distill)
 
     asc = tr_sub.add_parser(
@@ -455,10 +453,7 @@ def build_parser() -> argparse.ArgumentParser:
     asc.add_argument("--cell-config", help="cell config YAML (tank, camera, perception)")
     asc.add_argument("--data", nargs="+", help="`data generate` folder(s) (override the recipe's)")
     asc.add_argument("--fish-sequences", type=int, help="swimming-fish sequences (overrides)")
-    asc.add_argument("--out", help="run folder (overrides the recipe's)")
-    asc.add_argument("--steps", type=int)
-    asc.add_argument("--export", help="write the inference weights here when done")
-    asc.add_argument("--json", action="store_true", help="print one JSON object last")
+    _run_flags(asc)
     asc.set_defaults(func=_train_association)
 
     docs = sub.add_parser("docs", help="generated documentation")

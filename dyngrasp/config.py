@@ -492,20 +492,34 @@ def _one_or_more(v: Any) -> Any:
 DataFolders = Annotated[tuple[str, ...], BeforeValidator(_one_or_more), Field(min_length=1)]
 
 
-class GeometryTrainConfig(_Section):
+class GeometryRecipeConfig(_Section):
+    """What `train geometry` and `train distill` share: the loop (`learned/train.py: fit`),
+    the seeds a frame trains and the frame's turn and jitter."""
+
+    out: str = Field("runs/geometry", description="Checkpoints and metrics.jsonl go here.")
+    steps: int = Field(12000, ge=1, le=10_000_000)
+    lr: float = Field(1e-3, gt=0, le=1, description="Adam; poly decay to 0 (GSNet: power 0.9).")
+    poly_power: float = Field(0.9, ge=0, le=5)
+    seeds: int = Field(256, ge=8, le=4096, description=(
+        "Seeds per frame in training, graspable by the labels (or by the teacher)."))
+    explore_view_p: float = Field(0.3, ge=0, le=1, description=(
+        "Chance a seed's grasp head trains at a view drawn by the labels (or by the teacher's "
+        "view scores), not at the best one."))
+    rotate_deg: float = Field(180.0, ge=0, le=180, description="Cloud turned about the camera axis.")
+    point_jitter_m: float = Field(0.001, ge=0, le=0.01)
+    validation_frames: int = Field(24, ge=0, le=10000, description="Held back from training.")
+    checkpoint_every: int = Field(500, ge=1)
+    log_every: int = Field(50, ge=1)
+    threads: int = Field(2, ge=1, le=64)
+    seed: int = 0
+
+
+class GeometryTrainConfig(GeometryRecipeConfig):
     """`dyngrasp train geometry`: the recipe (configs/geometry_cpu.yaml is the default)."""
 
     data: DataFolders = Field(..., description="`dyngrasp data generate` folder(s).")
     init: str | None = Field(None, description=(
         "Geometry weights to start from (fine-tuning on new data); None: from scratch."))
-    out: str = Field("runs/geometry", description="Checkpoints and metrics.jsonl go here.")
-    steps: int = Field(12000, ge=1, le=10_000_000)
-    lr: float = Field(1e-3, gt=0, le=1, description="Adam; poly decay to 0 (GSNet: power 0.9).")
-    poly_power: float = Field(0.9, ge=0, le=5)
-    seeds: int = Field(256, ge=8, le=4096, description="Graspable seeds per frame in training.")
-    explore_view_p: float = Field(0.3, ge=0, le=1, description=(
-        "Chance a seed's grasp head trains at a label-sampled view, not its predicted best."))
-    rotate_deg: float = Field(180.0, ge=0, le=180, description="Cloud turned about the camera axis.")
     color_jitter: float = Field(0.1, ge=0, le=1)
     repaint_p: float = Field(0.0, ge=0, le=1, description=(
         "Chance a frame's objects and background are each repainted a random colour (shading kept)."))
@@ -513,12 +527,6 @@ class GeometryTrainConfig(_Section):
         "Range of a frame's random brightness gain."))
     color_dropout_p: float = Field(0.0, ge=0, le=1, description=(
         "Chance a frame trains with no colours (all zero, as when none are given)."))
-    point_jitter_m: float = Field(0.001, ge=0, le=0.01)
-    validation_frames: int = Field(24, ge=0, le=10000, description="Held back from training.")
-    checkpoint_every: int = Field(500, ge=1)
-    log_every: int = Field(50, ge=1)
-    threads: int = Field(2, ge=1, le=64)
-    seed: int = 0
 
 
 class TeacherConfig(_Section):
@@ -531,7 +539,7 @@ class TeacherConfig(_Section):
     share: float = Field(1.0, gt=0, le=1000, description="Relative chance a step draws from this folder.")
 
 
-class DistillTrainConfig(_Section):
+class DistillTrainConfig(GeometryRecipeConfig):
     """`dyngrasp train distill`: a geometry module (the student, reading no colours) trained
     on its teachers' outputs over views without labels (configs/geometry_v5.yaml)."""
 
@@ -539,23 +547,14 @@ class DistillTrainConfig(_Section):
     teachers: tuple[TeacherConfig, ...] = Field(..., min_length=1)
     out: str = Field("runs/distill", description="Checkpoints and metrics.jsonl go here.")
     steps: int = Field(4000, ge=1, le=10_000_000)
-    lr: float = Field(3e-4, gt=0, le=1, description="Adam; poly decay to 0.")
-    poly_power: float = Field(0.9, ge=0, le=5)
-    seeds: int = Field(256, ge=8, le=4096, description="Teacher-graspable seeds per frame.")
-    explore_view_p: float = Field(0.3, ge=0, le=1, description=(
-        "Chance a seed's grasp head learns at a view drawn by the teacher's view scores, not its best."))
+    lr: float = Field(3e-4, gt=0, le=1, description="Adam; poly decay to 0 (a fine-tune's rate).")
+    validation_frames: int = Field(16, ge=0, le=10000, description="Held back from each folder.")
+    checkpoint_every: int = Field(250, ge=1)
     rank_weight: float = Field(1.0, ge=0, le=100, description=(
         "Weight of the ranking loss: the student's order of a view's seeds by their best grasp "
         "(score x (1 - stable), the detector's) against the teacher's, a KL divergence of the "
         "two softmaxes. 0: off."))
     rank_temperature: float = Field(0.05, gt=0, le=1, description="Of those softmaxes (score units).")
-    rotate_deg: float = Field(180.0, ge=0, le=180, description="Cloud turned about the camera axis.")
-    point_jitter_m: float = Field(0.001, ge=0, le=0.01)
-    validation_frames: int = Field(16, ge=0, le=10000, description="Held back from each folder.")
-    checkpoint_every: int = Field(250, ge=1)
-    log_every: int = Field(50, ge=1)
-    threads: int = Field(2, ge=1, le=64)
-    seed: int = 0
 
 
 class AssociationTrainConfig(_Section):

@@ -154,9 +154,7 @@ class GeometryDataset:
         colours: repainted per object (each object, and the background, a random colour times
         its own shading), under a random exposure, jittered, or dropped (all zero, what the
         detector is given when no colours are), so that geometry alone must tell objects."""
-        R = Rotation.from_rotvec([0, 0, np.radians(rng.uniform(-cfg.rotate_deg, cfg.rotate_deg))]).as_matrix()
-        pts = frame.points @ R.T.astype(np.float32)
-        pts = pts + rng.normal(0, cfg.point_jitter_m, pts.shape).astype(np.float32)
+        pts, R = turned_points(frame.points, rng, cfg.rotate_deg, cfg.point_jitter_m)
         T = np.eye(4)
         T[:3, :3] = R
         return replace(frame, points=pts, colors=augment_colors(frame, rng, cfg),
@@ -193,6 +191,15 @@ class GeometryDataset:
         views = (scores > 0).mean(axis=(2, 3))
         views /= np.maximum(views.max(axis=1, keepdims=True), 1e-6)
         return SeedLabels(scores, widths, stable, views)
+
+
+def turned_points(points: np.ndarray, rng: np.random.Generator, rotate_deg: float,
+                  jitter_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Camera-frame points turned by a random angle (up to rotate_deg) about the camera axis,
+    then jittered; and the turn (3, 3)."""
+    R = Rotation.from_rotvec([0, 0, np.radians(rng.uniform(-rotate_deg, rotate_deg))]).as_matrix()
+    pts = points @ R.T.astype(np.float32)
+    return pts + rng.normal(0, jitter_m, pts.shape).astype(np.float32), R
 
 
 def augment_colors(frame: Frame, rng: np.random.Generator, cfg: GeometryTrainConfig) -> np.ndarray:

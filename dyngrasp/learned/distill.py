@@ -20,11 +20,11 @@ from pathlib import Path
 import numpy as np
 import torch
 import torch.nn.functional as F
-from scipy.spatial.transform import Rotation
 
 from dyngrasp.config import DistillTrainConfig, LearnedDetectorConfig, TeacherConfig
 from dyngrasp.exceptions import CheckpointError, DyngraspError
 from dyngrasp.learned.checkpoint import load_weights, save_weights
+from dyngrasp.learned.dataset import turned_points
 from dyngrasp.learned.network import GeometryNet
 from dyngrasp.learned.pipeline import encode, grasp_head, templates
 from dyngrasp.learned.raster import VirtualCamera
@@ -70,19 +70,11 @@ class Teacher:
 
     def __init__(self, cfg: TeacherConfig):
         self.cfg = cfg
-        net, self.meta = load_weights(cfg.weights)
-        self.net = net.for_inference()
+        self.net = load_weights(cfg.weights)[0].for_inference()
         self.views = load_views(Path(cfg.data).expanduser())
 
     def colors(self, view: View) -> np.ndarray:
         return view.colors if self.cfg.colors == "given" else np.zeros_like(view.colors)
-
-
-def turned(view: View, rng: np.random.Generator, rotate_deg: float, jitter_m: float) -> View:
-    """The view turned about the camera axis and jittered (teacher and student see the same cloud)."""
-    R = Rotation.from_rotvec([0, 0, np.radians(rng.uniform(-rotate_deg, rotate_deg))]).as_matrix()
-    pts = view.points @ R.T.astype(np.float32) + rng.normal(0, jitter_m, view.points.shape).astype(np.float32)
-    return View(pts, view.colors, view.region)
 
 
 def best_grasp(scores: torch.Tensor, stable_logits: torch.Tensor) -> torch.Tensor:
@@ -100,8 +92,7 @@ def distill_losses(student: GeometryNet, teacher: Teacher, view: View, seeds_n: 
         t = encode(teacher.net, camera, view.points, teacher.colors(view))
         t_obj = torch.softmax(t.objectness, 1)[:, 1]
     s = encode(student, camera, view.points, np.zeros_like(view.colors))
-    logp = F.log_softmax(s.objectness, 1)
-    out = {"objectness": -(t_obj * logp[:, 1] + (1 - t_obj) * logp[:, 0]).mean()}
+    out = {"objectness": F.cross_entropy(s.objectness, torch.stack([1 - t_obj, t_obj], 1))}
     is_obj = t_obj > _DETECTOR.objectness_thresh
     out["graspness"] = F.smooth_l1_loss(s.graspness[is_obj], t.graspness[is_obj]) if is_obj.any() \
         else s.graspness.sum() * 0
@@ -128,9 +119,8 @@ def distill_losses(student: GeometryNet, teacher: Teacher, view: View, seeds_n: 
     holds = ts > WIDTH_SCORE
     out["width"] = F.smooth_l1_loss(sw[holds] * 10, tw[holds] * 10) if holds.any() else sw.sum() * 0
     out["stable"] = F.smooth_l1_loss(torch.sigmoid(sst), torch.sigmoid(tst))
-    t_rank = torch.softmax(best_grasp(ts, tst) / temperature, 0)
-    s_rank = torch.log_softmax(best_grasp(ss, sst) / temperature, 0)
-    out["rank"] = (t_rank * (torch.log(t_rank.clamp(min=1e-12)) - s_rank)).sum()
+    out["rank"] = F.kl_div(torch.log_softmax(best_grasp(ss, sst) / temperature, 0),
+                           torch.softmax(best_grasp(ts, tst) / temperature, 0), reduction="sum")
     return out
 
 
@@ -159,7 +149,9 @@ def distill(cfg: DistillTrainConfig, progress: bool = True, export: Path | None 
     def step_losses(r: np.random.Generator) -> dict[str, torch.Tensor]:
         k = int(r.choice(len(teachers), p=share))
         f = held[k][n_val[k] + r.integers(len(held[k]) - n_val[k])]
-        view = turned(teachers[k].views[int(f)], r, cfg.rotate_deg, cfg.point_jitter_m)
+        view = teachers[k].views[int(f)]
+        # Teacher and student see the same turned cloud.
+        view = View(turned_points(view.points, r, cfg.rotate_deg, cfg.point_jitter_m)[0], view.colors, view.region)
         return distill_losses(net, teachers[k], view, cfg.seeds, cfg.explore_view_p, r, camera,
                               cfg.rank_temperature)
 

@@ -19,7 +19,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from dyngrasp.config import GeometryTrainConfig
+from dyngrasp.config import GeometryRecipeConfig, GeometryTrainConfig
 from dyngrasp.exceptions import CheckpointError
 from dyngrasp.learned.checkpoint import load_weights, resume_training, save_training_state, save_weights
 from dyngrasp.learned.dataset import Frame, GeometryDataset
@@ -85,7 +85,7 @@ def evaluate(net: GeometryNet, data: GeometryDataset, frames: list[int], seeds_n
     return {k: v / max(len(frames), 1) for k, v in sums.items()}
 
 
-def fit(net: GeometryNet, cfg, out: Path, step_losses: Callable[[np.random.Generator], dict[str, torch.Tensor]],
+def fit(net: GeometryNet, cfg: GeometryRecipeConfig, out: Path, step_losses: Callable[[np.random.Generator], dict[str, torch.Tensor]],
         validate: Callable[[], dict[str, float]], rng: np.random.Generator, progress: bool = True,
         extra_weights: dict[str, float] | None = None) -> dict:
     """The training loop `train geometry` and `train distill` share: Adam at cfg.lr with poly
@@ -137,7 +137,7 @@ def fit(net: GeometryNet, cfg, out: Path, step_losses: Callable[[np.random.Gener
     return metrics
 
 
-def start_run(cfg, init: str | None, shape: NetworkShape) -> tuple[Path, GeometryNet]:
+def start_run(cfg: GeometryRecipeConfig, init: str | None, shape: NetworkShape) -> tuple[Path, GeometryNet]:
     """The run folder (its config.json written) and the network, from `init`'s weights when
     given (their shape must be `shape`)."""
     torch.set_num_threads(cfg.threads)
