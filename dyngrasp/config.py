@@ -532,10 +532,15 @@ class GeometryTrainConfig(GeometryRecipeConfig):
 class TeacherConfig(_Section):
     """One teacher of `dyngrasp train distill` and the views it teaches on."""
 
-    weights: str = Field(..., description="Geometry weights of the teacher (frozen).")
-    data: str = Field(..., description="`dyngrasp data generate` folder of views (labels: false).")
+    weights: str | None = Field(..., description=(
+        "Geometry weights of the teacher (frozen); None: the folder's own analytic labels "
+        "teach, with `train geometry`'s losses (the folder must hold labels)."))
+    data: str = Field(..., description=(
+        "`dyngrasp data generate` folder: views (labels: false, or with labels) for a network "
+        "teacher; labelled views for the labels."))
     colors: Literal["given", "none"] = Field("given", description=(
-        "The teacher reads the views' colours as rendered, or none (its geometry only mode)."))
+        "The teacher network reads the views' colours as rendered, or none (its geometry only "
+        "mode). Labels read none."))
     share: float = Field(1.0, gt=0, le=1000, description="Relative chance a step draws from this folder.")
 
 

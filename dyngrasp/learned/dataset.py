@@ -154,11 +154,17 @@ class GeometryDataset:
         colours: repainted per object (each object, and the background, a random colour times
         its own shading), under a random exposure, jittered, or dropped (all zero, what the
         detector is given when no colours are), so that geometry alone must tell objects."""
-        pts, R = turned_points(frame.points, rng, cfg.rotate_deg, cfg.point_jitter_m)
+        turned = self.turned(frame, rng, cfg.rotate_deg, cfg.point_jitter_m)
+        return replace(turned, colors=augment_colors(frame, rng, cfg))
+
+    @staticmethod
+    def turned(frame: Frame, rng: np.random.Generator, rotate_deg: float, jitter_m: float) -> Frame:
+        """The frame turned about the camera axis by a random angle (its labels follow, through
+        cam_T_world) and its points jittered; colours kept."""
+        pts, R = turned_points(frame.points, rng, rotate_deg, jitter_m)
         T = np.eye(4)
         T[:3, :3] = R
-        return replace(frame, points=pts, colors=augment_colors(frame, rng, cfg),
-                       cam_T_world=T @ frame.cam_T_world)
+        return replace(frame, points=pts, cam_T_world=T @ frame.cam_T_world)
 
     def seed_labels(self, frame: Frame, seeds: np.ndarray) -> SeedLabels:
         """Labels of object points `seeds` (indices into the frame; obj >= 0) in the frame's

@@ -7,14 +7,16 @@ detector uses from its teacher's outputs on the same cloud: objectness (soft cro
 graspness on the teacher's object points, view scores at the teacher's seeds, and at each
 seed's chosen view the grasp scores, widths and stable scores. Why: a teacher trained on one
 look carries a skill that later mixed data diluted (`geometry_v2` on procedural bins in its
-palette); given that look, it can hand the skill to a student that never sees colours.
+palette); given that look, it can hand the skill to a student that never sees colours. A
+folder with labels can teach by them instead (`LabelTeacher`: `train geometry`'s losses), so
+that the ground truth of new shapes corrects what the teachers got wrong.
 Camera frame throughout, as `pipeline`.
 """
 
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -24,12 +26,12 @@ import torch.nn.functional as F
 from dyngrasp.config import DistillTrainConfig, LearnedDetectorConfig, TeacherConfig
 from dyngrasp.exceptions import CheckpointError, DyngraspError
 from dyngrasp.learned.checkpoint import load_weights, save_weights
-from dyngrasp.learned.dataset import turned_points
-from dyngrasp.learned.network import GeometryNet
+from dyngrasp.learned.dataset import GeometryDataset, turned_points
+from dyngrasp.learned.network import GeometryNet, NetworkShape
 from dyngrasp.learned.pipeline import encode, grasp_head, templates
 from dyngrasp.learned.raster import VirtualCamera
 from dyngrasp.learned.sampling import farthest_points
-from dyngrasp.learned.train import fit, start_run
+from dyngrasp.learned.train import fit, frame_losses, start_run
 
 # Inference's seed thresholds: the student learns the grasps the teacher would sample.
 _DETECTOR = LearnedDetectorConfig()
@@ -73,8 +75,55 @@ class Teacher:
         self.net = load_weights(cfg.weights)[0].for_inference()
         self.views = load_views(Path(cfg.data).expanduser())
 
+    def __len__(self) -> int:
+        return len(self.views)
+
+    def shape_for(self, student: NetworkShape) -> NetworkShape:
+        """The network shape a student needs to learn from this teacher."""
+        return self.net.shape
+
     def colors(self, view: View) -> np.ndarray:
         return view.colors if self.cfg.colors == "given" else np.zeros_like(view.colors)
+
+    def losses(self, student: GeometryNet, i: int, cfg: DistillTrainConfig, rng: np.random.Generator,
+               camera: VirtualCamera, train: bool) -> dict[str, torch.Tensor]:
+        """The student's losses on view i, turned and jittered when `train` (teacher and
+        student see the same cloud)."""
+        view = self.views[i]
+        if train:
+            view = View(turned_points(view.points, rng, cfg.rotate_deg, cfg.point_jitter_m)[0],
+                        view.colors, view.region)
+        return distill_losses(student, self, view, cfg.seeds, cfg.explore_view_p if train else 0.0,
+                              rng, camera, cfg.rank_temperature)
+
+
+class LabelTeacher:
+    """A labelled folder's analytic labels as the teacher: `train geometry`'s losses, the
+    student given no colours."""
+
+    def __init__(self, cfg: TeacherConfig):
+        self.cfg = cfg
+        self.data = GeometryDataset(Path(cfg.data).expanduser())
+
+    def __len__(self) -> int:
+        return len(self.data.frames)
+
+    def shape_for(self, student: NetworkShape) -> NetworkShape:
+        """The student's shape with the labels' views, angles and depths."""
+        return replace(student, views=self.data.views, angles=self.data.angles, depths=self.data.depth_count)
+
+    def losses(self, student: GeometryNet, i: int, cfg: DistillTrainConfig, rng: np.random.Generator,
+               camera: VirtualCamera, train: bool) -> dict[str, torch.Tensor]:
+        frame = self.data.frames[i]
+        if train:
+            frame = self.data.turned(frame, rng, cfg.rotate_deg, cfg.point_jitter_m)
+        frame = replace(frame, colors=np.zeros_like(frame.colors))
+        return frame_losses(student, self.data, frame, cfg.seeds, cfg.explore_view_p if train else 0.0,
+                            rng, camera)
+
+
+def make_teacher(cfg: TeacherConfig) -> Teacher | LabelTeacher:
+    return LabelTeacher(cfg) if cfg.weights is None else Teacher(cfg)
 
 
 def best_grasp(scores: torch.Tensor, stable_logits: torch.Tensor) -> torch.Tensor:
@@ -128,40 +177,36 @@ def distill(cfg: DistillTrainConfig, progress: bool = True, export: Path | None 
     """Trains the student from `cfg.init` (resuming from out/last.pt when there), writes
     out/metrics.jsonl and checkpoints and, with `export`, the inference weights there.
     Returns the last metrics."""
-    teachers = [Teacher(t) for t in cfg.teachers]
+    teachers = [make_teacher(t) for t in cfg.teachers]
     start, meta = load_weights(cfg.init)
     for t in teachers:
-        if t.net.shape != start.shape:
-            raise CheckpointError(f"{t.cfg.weights}: network shape {t.net.shape} differs from "
+        if (need := t.shape_for(start.shape)) != start.shape:
+            what = t.cfg.weights or f"{t.cfg.data}'s labels"
+            raise CheckpointError(f"{what}: network shape {need} differs from "
                                   f"the student's ({cfg.init}) {start.shape}")
     out, net = start_run(cfg, cfg.init, start.shape)
     camera = VirtualCamera()
     rng = np.random.default_rng(cfg.seed)
-    held = [rng.permutation(len(t.views)) for t in teachers]
+    held = [rng.permutation(len(t)) for t in teachers]
     n_val = [min(cfg.validation_frames, len(h) - 1) for h in held]
     share = np.array([t.cfg.share for t in teachers])
     share = share / share.sum()
     if progress:
         for t in teachers:
-            print(f"teacher {t.cfg.weights} ({t.cfg.colors} colours): {len(t.views)} views of "
-                  f"{t.cfg.data}", flush=True)
+            who = "labels" if t.cfg.weights is None else f"{t.cfg.weights} ({t.cfg.colors} colours)"
+            print(f"teacher {who}: {len(t)} views of {t.cfg.data}", flush=True)
 
     def step_losses(r: np.random.Generator) -> dict[str, torch.Tensor]:
         k = int(r.choice(len(teachers), p=share))
         f = held[k][n_val[k] + r.integers(len(held[k]) - n_val[k])]
-        view = teachers[k].views[int(f)]
-        # Teacher and student see the same turned cloud.
-        view = View(turned_points(view.points, r, cfg.rotate_deg, cfg.point_jitter_m)[0], view.colors, view.region)
-        return distill_losses(net, teachers[k], view, cfg.seeds, cfg.explore_view_p, r, camera,
-                              cfg.rank_temperature)
+        return teachers[k].losses(net, int(f), cfg, r, camera, train=True)
 
     def validate() -> dict[str, float]:
         sums: dict[str, float] = {}
         r = np.random.default_rng(0)
         for k, t in enumerate(teachers):
             for f in held[k][: n_val[k]]:
-                for name, v in distill_losses(net, t, t.views[int(f)], cfg.seeds, 0.0, r, camera,
-                                              cfg.rank_temperature).items():
+                for name, v in t.losses(net, int(f), cfg, r, camera, train=False).items():
                     sums[f"{k}_{name}"] = sums.get(f"{k}_{name}", 0.0) + float(v) / max(n_val[k], 1)
         return sums
 
@@ -169,5 +214,5 @@ def distill(cfg: DistillTrainConfig, progress: bool = True, export: Path | None 
     if export is not None:
         save_weights(export, net, {"depths_m": meta["depths_m"], "recipe": cfg.model_dump(mode="json"),
                                    "teachers": [t.cfg.model_dump(mode="json") for t in teachers],
-                                   "frames": sum(len(t.views) for t in teachers), "metrics": metrics})
+                                   "frames": sum(len(t) for t in teachers), "metrics": metrics})
     return metrics

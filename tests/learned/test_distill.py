@@ -108,3 +108,49 @@ def test_a_student_equal_to_its_teacher_has_nothing_to_learn(views):
     for k in ("graspness", "view", "width", "stable", "rank"):
         assert float(a[k]) < 1e-6, k
     assert float(b["rank"]) > 0.01 and float(b["score"]) > 10 * float(a["score"])
+
+
+@pytest.fixture(scope="module")
+def labelled(tmp_path_factory):
+    from dyngrasp.data.generate import generate
+
+    out = tmp_path_factory.mktemp("labelled")
+    generate(CellConfig(), DataConfig(pool_objects=1, scenes=1, objects_per_scene=2, views_per_scene=2,
+                                      label_points=24), out, progress=False)
+    return out
+
+
+def test_labels_teach_where_no_weights_are_named(views, labelled, tmp_path, monkeypatch):
+    """A teacher without weights is its folder's labels: `train geometry`'s losses, on a
+    turned cloud with no colours; the network teacher beside it still teaches."""
+    from dyngrasp.learned import distill as d
+
+    seen = []
+    real = d.frame_losses
+
+    def spy(net, data, frame, *a):
+        seen.append((np.abs(frame.colors).max(), frame.cam_T_world.copy()))
+        return real(net, data, frame, *a)
+
+    monkeypatch.setattr(d, "frame_losses", spy)
+    out, _ = views
+    cfg = _cfg(out, tmp_path, steps=30, rotate_deg=90).model_copy(update={
+        "teachers": (TeacherConfig(weights="weights/geometry_v4.pt", data=str(out), colors="none"),
+                     TeacherConfig(weights=None, data=str(labelled), share=3.0))})
+    last = d.distill(cfg, progress=False)
+    assert {"val_0_rank", "val_1_objectness", "val_1_score"} <= set(last)
+    assert "val_1_rank" not in last                       # labels rank nothing
+    assert seen and all(c == 0 for c, _ in seen)          # the student reads no colours
+    original = d.LabelTeacher(cfg.teachers[1]).data.frames
+    poses = {tuple(np.round(f.cam_T_world[:3, :3], 6).ravel()) for f in original}
+    assert any(tuple(np.round(T[:3, :3], 6).ravel()) not in poses for _, T in seen)   # turned
+
+
+def test_labels_from_a_folder_without_them_are_refused_by_name(views, tmp_path):
+    from dyngrasp.learned.distill import distill
+
+    out, _ = views
+    cfg = _cfg(out, tmp_path, steps=1).model_copy(update={"teachers": (
+        TeacherConfig(weights=None, data=str(out)),)})
+    with pytest.raises(DyngraspError, match=f"{out.name}: views without labels"):
+        distill(cfg, progress=False)
