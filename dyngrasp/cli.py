@@ -116,6 +116,16 @@ def _train_distill(args: argparse.Namespace) -> int:
     return 0
 
 
+def _train_soup(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from dyngrasp.learned.soup import soup
+    from dyngrasp.output import emit
+
+    emit(soup(args.weights, Path(args.export)), args.json, "dyngrasp train soup")
+    return 0
+
+
 def _train_association(args: argparse.Namespace) -> int:
     from dyngrasp.association.train import train
     from dyngrasp.config import AssociationTrainConfig
@@ -442,6 +452,16 @@ def build_parser() -> argparse.ArgumentParser:
     dis.add_argument("--init", help="geometry weights the student starts from (overrides)")
     _run_flags(dis)
     dis.set_defaults(func=_train_distill)
+
+    sp = tr_sub.add_parser(
+        "soup", help="geometry weights averaged parameter by parameter (students of one start)",
+        epilog="example:\n  dyngrasp train soup weights/geometry_v5.pt runs/geometry_v6a.pt "
+               "--export weights/geometry_v6.pt",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    sp.add_argument("weights", nargs="+", help="two or more geometry weights files of one network shape")
+    sp.add_argument("--export", required=True, help="where the averaged weights go")
+    sp.add_argument("--json", action="store_true", help="print one JSON object last")
+    sp.set_defaults(func=_train_soup)
 
     asc = tr_sub.add_parser(
         "association", help="the temporal association module on the frozen geometry module's "

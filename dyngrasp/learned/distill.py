@@ -193,7 +193,7 @@ def distill(cfg: DistillTrainConfig, progress: bool = True, export: Path | None 
     share = share / share.sum()
     if progress:
         for t in teachers:
-            who = "labels" if t.cfg.weights is None else f"{t.cfg.weights} ({t.cfg.colors} colours)"
+            who = "labels" if t.cfg.weights is None else f"{t.cfg.weights} (colours: {t.cfg.colors})"
             print(f"teacher {who}: {len(t)} views of {t.cfg.data}", flush=True)
 
     def step_losses(r: np.random.Generator) -> dict[str, torch.Tensor]:

@@ -20,7 +20,7 @@ def test_the_bin_picking_preset_turns_on_the_pile_options():
     learned = preset.perception.learned
     assert preset.controller.tracker == "nearest"     # no association weights to compare
     assert learned.shadow_check and learned.half_turn_average and learned.geometry_only
-    assert learned.weights == "weights/geometry_v5.pt" and learned.association_weights is None
+    assert learned.weights == "weights/geometry_v6.pt" and learned.association_weights is None
     defaults = CellConfig().perception.learned
     assert not (defaults.shadow_check or defaults.half_turn_average or defaults.geometry_only)
 
