@@ -71,6 +71,10 @@ class EpisodeResult:
                 "object_success_rate": len(self.caught_fish) / self.fish if self.fish else 0.0,
                 "time_to_grasp_s": ttg, "hunt_time_s": hunt, "failures": causes, "lost_tracks": self.lost_tracks,
                 "estimate_errors": errors,
+                "attempt_log": [{"started_s": a.started_s, "caught": a.caught,
+                                 "cause": None if a.caught else a.cause or "timeout",
+                                 "trigger_error": a.trigger_error, "contact_error": a.contact_error}
+                                for a in self.attempts],
                 "sim_s": self.sim_s, "wall_s": self.wall_s}
 
 

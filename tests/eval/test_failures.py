@@ -84,3 +84,7 @@ def test_hunt_time_runs_across_lost_tracks_and_restarts_after_an_attempt():
     assert out["time_to_grasp_s"] == pytest.approx([3.5 - 1.95, 6.5 - 4.9])
     assert out["hunt_time_s"] == pytest.approx([3.5 - 0.9, 6.5 - 4.9])
     assert out["lost_tracks"] == 1
+    log = out["attempt_log"]
+    assert [a["started_s"] for a in log] == [3.0, 6.0]
+    assert [a["caught"] for a in log] == [a.caught for a in ref.result.attempts]
+    assert all((a["cause"] is None) == a["caught"] for a in log)
