@@ -11,8 +11,8 @@ score their predictions a horizon ahead (evaluation only: it reads ground truth)
 A variant overrides fields of the camera filter (`controller.kalman`). A catch run takes ten
 minutes and its rate moves by +-8 points from run to run; a replay takes seconds. Each
 replay line gives, along the fish's motion and across it, how far the predictions are from
-where the fish then is. The closed loop does not always follow the replay's ranking (session
-18), so a default still changes on catch episodes only.
+where the fish then is. The closed loop does not always follow the replay's ranking
+(`docs/history.md`), so a default still changes on catch episodes only.
 """
 
 from __future__ import annotations
