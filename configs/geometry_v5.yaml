@@ -1,4 +1,4 @@
-# weights/geometry_v5.pt (model card weights/geometry_v5.md), the bin-picking preset's weights:
+# weights/geometry_v5.pt (model card weights/geometry_v5.md), one of geometry_v6.pt's two ingredients:
 # geometry_v4 taught, reading no colours, by geometry_v2 on procedural bins in its own palette
 # (its procedural skill, which the mixed data of v3 and v4 diluted) and by geometry_v4 itself,
 # geometry only, on random_urdfs meshes in random looks (so that the meshes keep v4's grasps):

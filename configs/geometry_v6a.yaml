@@ -1,6 +1,6 @@
 # The labelled ingredient of weights/geometry_v6.pt (model card weights/geometry_v6.md):
 # geometry_v5's recipe from geometry_v4, with the analytic labels of 96 new procedural shapes as
-# two more teachers (weights: null), a quarter of the steps. Then the soup of it and geometry_v5:
+# two more teachers (weights: null) drawn on a quarter of the steps. Then the soup of it and geometry_v5:
 #   dyngrasp data generate --data-config configs/data_v5_procedural.yaml --out ~/.cache/dyngrasp/data/distill_procedural --json
 #   dyngrasp data generate --data-config configs/data_v5_meshes.yaml --out ~/.cache/dyngrasp/data/distill_meshes --json
 #   dyngrasp data generate --data-config configs/data_v6_labels.yaml --out ~/.cache/dyngrasp/data/labels_p61 --json

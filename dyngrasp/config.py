@@ -538,15 +538,22 @@ class TeacherConfig(_Section):
     data: str = Field(..., description=(
         "`dyngrasp data generate` folder: views (labels: false, or with labels) for a network "
         "teacher; labelled views for the labels."))
-    colors: Literal["given", "none"] = Field("given", description=(
-        "The teacher network reads the views' colours as rendered, or none (its geometry only "
-        "mode). Labels read none."))
+    colors: Literal["given", "none"] | None = Field(None, description=(
+        "The teacher network reads the views' colours as rendered (given, the default), or none "
+        "(its geometry only mode). Not for labels: they read no colours."))
     share: float = Field(1.0, gt=0, le=1000, description="Relative chance a step draws from this folder.")
+
+    @model_validator(mode="after")
+    def _labels_read_no_colours(self) -> TeacherConfig:
+        if self.weights is None and self.colors is not None:
+            raise ValueError("colors: a teacher without weights is its folder's labels, which read "
+                             "no colours; leave colors out")
+        return self
 
 
 class DistillTrainConfig(GeometryRecipeConfig):
     """`dyngrasp train distill`: a geometry module (the student, reading no colours) trained
-    on its teachers' outputs over views without labels (configs/geometry_v5.yaml)."""
+    on its teachers' outputs, or on labels (configs/geometry_v5.yaml, configs/geometry_v6a.yaml)."""
 
     init: str = Field(..., description="Geometry weights the student starts from.")
     teachers: tuple[TeacherConfig, ...] = Field(..., min_length=1)

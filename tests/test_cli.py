@@ -12,7 +12,7 @@ from dyngrasp.cli import build_parser
 
 COMMANDS = [["bench", "motion"], ["bench", "perception"], ["bench", "service"], ["bench", "labels"],
             ["eval", "catch"], ["eval", "grasps"], ["eval", "tracking"], ["data", "generate"],
-            ["train", "geometry"], ["train", "association"],
+            ["train", "geometry"], ["train", "distill"], ["train", "soup"], ["train", "association"],
             ["docs", "config"], ["demo"], ["sim"], ["perceive"], ["control"], ["router"], ["echo"], ["status"],
             ["call"]]
 

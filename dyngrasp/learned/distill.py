@@ -1,5 +1,5 @@
 """`dyngrasp train distill`: a geometry module taught by frozen geometry modules on views
-without labels.
+without labels, and by labels where a folder has them.
 
 Each folder of views has its teacher (weights, and whether it reads the views' colours). The
 student reads no colours (the bin-picking preset's geometry only) and learns every head the
@@ -83,7 +83,7 @@ class Teacher:
         return self.net.shape
 
     def colors(self, view: View) -> np.ndarray:
-        return view.colors if self.cfg.colors == "given" else np.zeros_like(view.colors)
+        return np.zeros_like(view.colors) if self.cfg.colors == "none" else view.colors
 
     def losses(self, student: GeometryNet, i: int, cfg: DistillTrainConfig, rng: np.random.Generator,
                camera: VirtualCamera, train: bool) -> dict[str, torch.Tensor]:
@@ -103,7 +103,13 @@ class LabelTeacher:
 
     def __init__(self, cfg: TeacherConfig):
         self.cfg = cfg
-        self.data = GeometryDataset(Path(cfg.data).expanduser())
+        root = Path(cfg.data).expanduser()
+        manifest = root / "manifest.json"
+        if manifest.exists() and json.loads(manifest.read_text()).get("labels") is None:
+            raise DyngraspError(f"{cfg.data}: a teacher with weights: null teaches by its folder's "
+                                "labels, and this folder has none (labels: false); name the "
+                                "teacher's weights, or generate the folder with labels")
+        self.data = GeometryDataset(root)
 
     def __len__(self) -> int:
         return len(self.data.frames)
@@ -112,8 +118,16 @@ class LabelTeacher:
         """The student's shape with the labels' views, angles and depths."""
         return replace(student, views=self.data.views, angles=self.data.angles, depths=self.data.depth_count)
 
+    def check_depths(self, depths_m: list[float], init: str) -> None:
+        """Refuses labels at other grasp depths than the student's (m)."""
+        if len(depths_m) != len(self.data.depths) or not np.allclose(self.data.depths, depths_m):
+            raise CheckpointError(f"{self.cfg.data}'s labels: grasp depths {np.round(self.data.depths, 4).tolist()} "
+                                  f"differ from the student's ({init}) {list(depths_m)}")
+
     def losses(self, student: GeometryNet, i: int, cfg: DistillTrainConfig, rng: np.random.Generator,
                camera: VirtualCamera, train: bool) -> dict[str, torch.Tensor]:
+        """The student's label losses on frame i (camera frame), turned and jittered when
+        `train`, its colours zeroed."""
         frame = self.data.frames[i]
         if train:
             frame = self.data.turned(frame, rng, cfg.rotate_deg, cfg.point_jitter_m)
@@ -184,6 +198,8 @@ def distill(cfg: DistillTrainConfig, progress: bool = True, export: Path | None 
             what = t.cfg.weights or f"{t.cfg.data}'s labels"
             raise CheckpointError(f"{what}: network shape {need} differs from "
                                   f"the student's ({cfg.init}) {start.shape}")
+        if isinstance(t, LabelTeacher):
+            t.check_depths(meta["depths_m"], cfg.init)
     out, net = start_run(cfg, cfg.init, start.shape)
     camera = VirtualCamera()
     rng = np.random.default_rng(cfg.seed)

@@ -1,10 +1,10 @@
 """`dyngrasp train soup`: geometry weights averaged, parameter by parameter (a uniform model
 soup).
 
-Students fine-tuned from the same start by different recipes stay close in weight space.
-Their average ranks grasps at least as well as each of them and costs nothing at inference
-(Wortsman et al., 2022, "Model soups"). On procedural bins it beat both of its ingredients
-(`weights/geometry_v6.md`).
+Students fine-tuned from the same start by different recipes stay close in weight space, and
+their average can rank grasps better than each of them at no cost at inference (Wortsman et
+al., 2022, "Model soups"): on procedural bins the soup of two held 187 of 200 where each held
+185, though a soup of four held 185 (`weights/geometry_v6.md`).
 """
 
 from __future__ import annotations
@@ -12,6 +12,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Sequence
 
+import numpy as np
 import torch
 
 from dyngrasp.exceptions import CheckpointError
@@ -29,7 +30,8 @@ def soup(ingredients: Sequence[str | Path], export: Path | None = None) -> dict:
     for p, (other, m) in zip(ingredients[1:], loaded[1:]):
         if other.shape != net.shape:
             raise CheckpointError(f"{p}: network shape {other.shape} differs from {ingredients[0]}'s {net.shape}")
-        if m.get("depths_m") != meta.get("depths_m"):
+        a, b = m.get("depths_m"), meta.get("depths_m")
+        if a is None or b is None or len(a) != len(b) or not np.allclose(a, b):
             raise CheckpointError(f"{p}: grasp depths {m.get('depths_m')} differ from "
                                   f"{ingredients[0]}'s {meta.get('depths_m')}")
     states = [n.state_dict() for n, _ in loaded]

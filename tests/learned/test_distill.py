@@ -1,4 +1,4 @@
-"""`dyngrasp train distill`: views without labels, frozen teachers, a student reading no colours."""
+"""`dyngrasp train distill`: views without labels, frozen teachers or labels, a student reading no colours."""
 
 import json
 
@@ -152,5 +152,21 @@ def test_labels_from_a_folder_without_them_are_refused_by_name(views, tmp_path):
     out, _ = views
     cfg = _cfg(out, tmp_path, steps=1).model_copy(update={"teachers": (
         TeacherConfig(weights=None, data=str(out)),)})
-    with pytest.raises(DyngraspError, match=f"{out.name}: views without labels"):
+    with pytest.raises(DyngraspError, match=f"{out.name}: a teacher with weights: null.*has none"):
         distill(cfg, progress=False)
+
+
+def test_labels_at_other_depths_or_with_colours_are_refused_by_name(views, labelled, tmp_path):
+    from pydantic import ValidationError
+
+    from dyngrasp.learned.distill import distill
+
+    out, _ = views
+    save_weights(tmp_path / "deep.pt", load_weights("weights/geometry_v1.pt")[0],
+                 {"depths_m": [0.01, 0.02, 0.03, 0.04, 0.05]})
+    cfg = _cfg(out, tmp_path, steps=1).model_copy(update={
+        "init": str(tmp_path / "deep.pt"), "teachers": (TeacherConfig(weights=None, data=str(labelled)),)})
+    with pytest.raises(CheckpointError, match=f"{labelled.name}'s labels: grasp depths"):
+        distill(cfg, progress=False)
+    with pytest.raises(ValidationError, match="colors"):
+        TeacherConfig(weights=None, data=str(labelled), colors="given")

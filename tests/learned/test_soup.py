@@ -34,6 +34,10 @@ def test_one_ingredient_or_another_shape_is_refused_by_name(tmp_path):
                  {"depths_m": [0.005, 0.01, 0.02, 0.03, 0.04]})
     with pytest.raises(CheckpointError, match="small.pt: network shape"):
         soup(["weights/geometry_v5.pt", tmp_path / "small.pt"])
+    save_weights(tmp_path / "deep.pt", load_weights("weights/geometry_v5.pt")[0],
+                 {"depths_m": [0.01, 0.02, 0.03, 0.04, 0.05]})
+    with pytest.raises(CheckpointError, match="deep.pt: grasp depths"):
+        soup(["weights/geometry_v5.pt", tmp_path / "deep.pt"])
 
 
 def test_the_command_prints_one_json_object_last(tmp_path):
