@@ -377,3 +377,21 @@ def test_objectness_does_not_depend_on_hue(paint):
     assert np.median(objectness[:n_fish]) > 0.5
     gg, _ = det.get_grasp(cloud, given, approach=np.array([0.0, 0.0, 1.0]), approach_thresh=np.radians(30))
     assert len(gg) >= 1
+
+
+def test_augmentation_turns_then_paints_from_one_stream(tiny_data):
+    """`augmented` draws the turn and jitter first, then the colours, from the same
+    generator: recipes trained before `turned` was split out replay the same frames."""
+    from dyngrasp.learned.dataset import GeometryDataset, augment_colors
+
+    data = GeometryDataset(tiny_data[0])
+    frame = data.frames[0]
+    cfg = GeometryTrainConfig(data=[str(tiny_data[0])], repaint_p=0.5, exposure=(0.6, 1.4),
+                              color_dropout_p=0.3)
+    got = data.augmented(frame, np.random.default_rng(3), cfg)
+    rng = np.random.default_rng(3)
+    turned = data.turned(frame, rng, cfg.rotate_deg, cfg.point_jitter_m)
+    colors = augment_colors(frame, rng, cfg)
+    assert np.array_equal(got.points, turned.points) and np.array_equal(got.colors, colors)
+    assert np.allclose(got.cam_T_world, turned.cam_T_world)
+    assert not np.allclose(got.points, frame.points)
