@@ -492,7 +492,17 @@ def _one_or_more(v: Any) -> Any:
 DataFolders = Annotated[tuple[str, ...], BeforeValidator(_one_or_more), Field(min_length=1)]
 
 
-class GeometryRecipeConfig(_Section):
+class TrainingRunConfig(_Section):
+    """What every `train` recipe's run takes: how often it logs and checkpoints, its CPU
+    threads and its seed."""
+
+    checkpoint_every: int = Field(500, ge=1)
+    log_every: int = Field(50, ge=1)
+    threads: int = Field(2, ge=1, le=64)
+    seed: int = 0
+
+
+class GeometryRecipeConfig(TrainingRunConfig):
     """What `train geometry` and `train distill` share: the loop (`learned/train.py: fit`),
     the seeds a frame trains and the frame's turn and jitter."""
 
@@ -508,10 +518,6 @@ class GeometryRecipeConfig(_Section):
     rotate_deg: float = Field(180.0, ge=0, le=180, description="Cloud turned about the camera axis.")
     point_jitter_m: float = Field(0.001, ge=0, le=0.01)
     validation_frames: int = Field(24, ge=0, le=10000, description="Held back from training.")
-    checkpoint_every: int = Field(500, ge=1)
-    log_every: int = Field(50, ge=1)
-    threads: int = Field(2, ge=1, le=64)
-    seed: int = 0
 
 
 class GeometryTrainConfig(GeometryRecipeConfig):
@@ -569,7 +575,7 @@ class DistillTrainConfig(GeometryRecipeConfig):
     rank_temperature: float = Field(0.05, gt=0, le=1, description="Of those softmaxes (score units).")
 
 
-class AssociationTrainConfig(_Section):
+class AssociationTrainConfig(TrainingRunConfig):
     """`dyngrasp train association` (configs/association_cpu.yaml is the default): the
     geometry module frozen, the association network trained on its dense grasps."""
 
@@ -599,10 +605,6 @@ class AssociationTrainConfig(_Section):
     translate_m: float = Field(0.05, ge=0, le=1, description="Pair moved together (m).")
     color_jitter: float = Field(0.1, ge=0, le=1)
     validation_pairs: int = Field(40, ge=0, le=100000, description="Held back (every k-th pair).")
-    log_every: int = Field(50, ge=1)
-    checkpoint_every: int = Field(500, ge=1)
-    threads: int = Field(2, ge=1, le=64)
-    seed: int = 0
 
 
 class LabelConfig(_Section):

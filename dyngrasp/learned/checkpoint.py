@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Callable
 
+import numpy as np
 import torch
 from torch import nn
 
@@ -52,6 +53,11 @@ def load_checkpoint(path: str | Path, fmt: str, build: Callable[[dict], nn.Modul
     except (TypeError, KeyError, RuntimeError) as e:
         raise CheckpointError(f"{p}: weights do not match the network ({e})") from e
     return net.eval(), dict(ck.get("meta", {}))
+
+
+def same_depths(a, b) -> bool:
+    """Whether two checkpoints' grasp depths (m, `meta["depths_m"]`) are the same list."""
+    return a is not None and b is not None and len(a) == len(b) and np.allclose(a, b)
 
 
 def load_weights(path: str | Path) -> tuple[GeometryNet, dict]:

@@ -25,7 +25,7 @@ import torch.nn.functional as F
 
 from dyngrasp.config import DistillTrainConfig, LearnedDetectorConfig, TeacherConfig
 from dyngrasp.exceptions import CheckpointError, DyngraspError
-from dyngrasp.learned.checkpoint import load_weights, save_weights
+from dyngrasp.learned.checkpoint import load_weights, same_depths, save_weights
 from dyngrasp.learned.dataset import GeometryDataset, turned_points
 from dyngrasp.learned.network import GeometryNet, NetworkShape
 from dyngrasp.learned.pipeline import encode, grasp_head, templates
@@ -72,8 +72,10 @@ class Teacher:
 
     def __init__(self, cfg: TeacherConfig):
         self.cfg = cfg
-        self.net = load_weights(cfg.weights)[0].for_inference()
+        net, meta = load_weights(cfg.weights)
+        self.net, self.depths_m = net.for_inference(), meta.get("depths_m")
         self.views = load_views(Path(cfg.data).expanduser())
+        self.name = cfg.weights
 
     def __len__(self) -> int:
         return len(self.views)
@@ -110,6 +112,8 @@ class LabelTeacher:
                                 "labels, and this folder has none (labels: false); name the "
                                 "teacher's weights, or generate the folder with labels")
         self.data = GeometryDataset(root)
+        self.depths_m = self.data.depths.tolist()
+        self.name = f"{cfg.data}'s labels"
 
     def __len__(self) -> int:
         return len(self.data.frames)
@@ -117,12 +121,6 @@ class LabelTeacher:
     def shape_for(self, student: NetworkShape) -> NetworkShape:
         """The student's shape with the labels' views, angles and depths."""
         return replace(student, views=self.data.views, angles=self.data.angles, depths=self.data.depth_count)
-
-    def check_depths(self, depths_m: list[float], init: str) -> None:
-        """Refuses labels at other grasp depths than the student's (m)."""
-        if len(depths_m) != len(self.data.depths) or not np.allclose(self.data.depths, depths_m):
-            raise CheckpointError(f"{self.cfg.data}'s labels: grasp depths {np.round(self.data.depths, 4).tolist()} "
-                                  f"differ from the student's ({init}) {list(depths_m)}")
 
     def losses(self, student: GeometryNet, i: int, cfg: DistillTrainConfig, rng: np.random.Generator,
                camera: VirtualCamera, train: bool) -> dict[str, torch.Tensor]:
@@ -193,13 +191,13 @@ def distill(cfg: DistillTrainConfig, progress: bool = True, export: Path | None 
     Returns the last metrics."""
     teachers = [make_teacher(t) for t in cfg.teachers]
     start, meta = load_weights(cfg.init)
-    for t in teachers:
+    for t in teachers:   # a teacher's grasps must be the student's, bin for bin
         if (need := t.shape_for(start.shape)) != start.shape:
-            what = t.cfg.weights or f"{t.cfg.data}'s labels"
-            raise CheckpointError(f"{what}: network shape {need} differs from "
+            raise CheckpointError(f"{t.name}: network shape {need} differs from "
                                   f"the student's ({cfg.init}) {start.shape}")
-        if isinstance(t, LabelTeacher):
-            t.check_depths(meta["depths_m"], cfg.init)
+        if not same_depths(t.depths_m, meta["depths_m"]):
+            raise CheckpointError(f"{t.name}: grasp depths {t.depths_m} differ from "
+                                  f"the student's ({cfg.init}) {meta['depths_m']}")
     out, net = start_run(cfg, cfg.init, start.shape)
     camera = VirtualCamera()
     rng = np.random.default_rng(cfg.seed)
@@ -209,7 +207,7 @@ def distill(cfg: DistillTrainConfig, progress: bool = True, export: Path | None 
     share = share / share.sum()
     if progress:
         for t in teachers:
-            who = "labels" if t.cfg.weights is None else f"{t.cfg.weights} (colours: {t.cfg.colors})"
+            who = "labels" if t.cfg.weights is None else f"{t.cfg.weights} (colours: {t.cfg.colors or 'given'})"
             print(f"teacher {who}: {len(t)} views of {t.cfg.data}", flush=True)
 
     def step_losses(r: np.random.Generator) -> dict[str, torch.Tensor]:

@@ -12,11 +12,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Sequence
 
-import numpy as np
 import torch
 
 from dyngrasp.exceptions import CheckpointError
-from dyngrasp.learned.checkpoint import load_weights, save_weights
+from dyngrasp.learned.checkpoint import load_weights, same_depths, save_weights
 
 
 def soup(ingredients: Sequence[str | Path], export: Path | None = None) -> dict:
@@ -30,8 +29,7 @@ def soup(ingredients: Sequence[str | Path], export: Path | None = None) -> dict:
     for p, (other, m) in zip(ingredients[1:], loaded[1:]):
         if other.shape != net.shape:
             raise CheckpointError(f"{p}: network shape {other.shape} differs from {ingredients[0]}'s {net.shape}")
-        a, b = m.get("depths_m"), meta.get("depths_m")
-        if a is None or b is None or len(a) != len(b) or not np.allclose(a, b):
+        if not same_depths(m.get("depths_m"), meta.get("depths_m")):
             raise CheckpointError(f"{p}: grasp depths {m.get('depths_m')} differ from "
                                   f"{ingredients[0]}'s {meta.get('depths_m')}")
     states = [n.state_dict() for n, _ in loaded]
