@@ -4,6 +4,7 @@
 # what each departure measured).
 controller:
   strategy: paper                # line 18's thresholds alone, the jaws closing from full opening
+  descend_time_s: 0.1            # the lead its horizon was tuned with (the arm takes 0.25 s)
   predictor: momentum            # the paper's 10-frame buffer
   approach_cone: 0.0             # the pre-grasp right above the prediction
   grasp_top_down: false          # the detected tilt, not levelled

@@ -500,7 +500,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--perception", choices=["oracle", "analytic", "learned"], default=None)
     c.add_argument("--tracker", choices=["nearest", "association"], default=None)
     c.add_argument("--predictor", choices=["momentum", "kalman", "imm"], default=None)
-    c.add_argument("--strategy", choices=["paper", "intercept"], default=None, help=(
+    c.add_argument("--strategy", choices=["paper", "intercept", "timed_close"], default=None, help=(
         "the moment of the catch (controller.strategy); paper also lays configs/paper.yaml"))
     c.add_argument("--time-limit", type=float, default=180.0, help="simulated seconds per episode")
     c.add_argument("--out", default="runs/catch", help="where each episode's config is saved")
@@ -584,7 +584,7 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--perception", choices=["oracle", "analytic", "learned"], default=None)
     demo.add_argument("--tracker", choices=["nearest", "association"], default=None)
     demo.add_argument("--predictor", choices=["momentum", "kalman", "imm"], default=None)
-    demo.add_argument("--strategy", choices=["paper", "intercept"], default=None)
+    demo.add_argument("--strategy", choices=["paper", "intercept", "timed_close"], default=None)
     demo.add_argument("--no-realtime", action="store_true", help="run the sim as fast as it can")
     demo.add_argument("--cpu-hog", type=int, default=0, metavar="N", help=(
         "run N busy processes of its own beside the cell (bounded to the demo's run) to measure "

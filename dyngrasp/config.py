@@ -337,14 +337,22 @@ class ControllerConfig(_Section):
         "Frame capture -> grasps ready in `eval catch`, at the least (a frame whose compute takes "
         "longer takes that): a camera frame period (33 ms) plus the learned perception's median "
         "on two cores (22 ms) and the transport. The paper's perception on a GPU: 0.1."))
-    descend_time_s: float = Field(0.1, ge=0, le=1, description="Pre-grasp -> grasp, part of the horizon.")
-    strategy: Literal["paper", "intercept"] = Field("paper", description=(
+    descend_time_s: float = Field(0.25, ge=0, le=1, description=(
+        "Pre-grasp -> grasp as the arm moves it (measured): timed_close times the close to it; "
+        "paper and intercept count it in the horizon (configs/paper.yaml: 0.1, what they were "
+        "tuned with)."))
+    strategy: Literal["paper", "intercept", "timed_close"] = Field("timed_close", description=(
         "The moment of the catch. paper: line 18 fires on its thresholds and the jaws close "
         "from full opening. intercept: while servoing the jaws open only to the tracked "
         "grasp's width plus preshape_margin_m; line 18 also needs the chance that the jaws "
         "capture the target where it is predicted at contact (`control/strategy.py`) to be at "
         "least capture_fire_p, and the descent retreats to the pre-grasp without closing (an "
-        "aborted attempt) when a new frame drops it below capture_abort_p."))
+        "aborted attempt) when a new frame drops it below capture_abort_p. timed_close: the close "
+        "is timed to the descent (jaws timed_close_margin_m wider than the grasp when the TCP "
+        "gets down) and the TCP re-aims at the pre-grasp on every frame until it leaves."))
+    timed_close_margin_m: float = Field(0.015, ge=0, le=0.085, description=(
+        "timed_close: the opening beyond the tracked grasp's width when the TCP reaches the "
+        "grasp (m), the close timed to the descent (descend_time_s) for it."))
     preshape_margin_m: float = Field(0.03, ge=0, le=0.085, description=(
         "intercept: the opening beyond the tracked grasp's width while servoing (m)."))
     capture_fire_p: float = Field(0.5, ge=0, le=1, description="intercept: line 18 needs this capture chance.")
@@ -671,10 +679,11 @@ class BoxConfig(_Section):
 
 
 # The gripper as the wrist camera sees it, in the TCP frame (rizon4.xml, 5 mm margin): the two
-# pads fully open and the housing behind them. Points between the pads are the target: kept.
+# pads from fully open to a 6 cm opening (a timed close still looks while they close, and
+# intercept pre-shapes them) and the housing behind them. Points between them are the target.
 GRIPPER_SELF_BOXES = (
-    BoxConfig(min_xyz=(-0.016, 0.0375, -0.0525), max_xyz=(0.016, 0.0555, 0.005)),
-    BoxConfig(min_xyz=(-0.016, -0.0555, -0.0525), max_xyz=(0.016, -0.0375, 0.005)),
+    BoxConfig(min_xyz=(-0.016, 0.0225, -0.0525), max_xyz=(0.016, 0.0555, 0.005)),
+    BoxConfig(min_xyz=(-0.016, -0.0555, -0.0525), max_xyz=(0.016, -0.0225, 0.005)),
     BoxConfig(min_xyz=(-0.040, -0.050, -0.145), max_xyz=(0.040, 0.050, -0.045)),
 )
 

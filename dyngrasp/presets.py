@@ -16,9 +16,8 @@ from dyngrasp.config import CellConfig, parse_config
 from dyngrasp.paths import REPO_ROOT
 
 PERCEPTION_PRESETS = {"oracle": "configs/oracle.yaml"}
-# `--strategy paper` is Algorithm 1 as printed (the paper's preset, not just its catch moment);
-# `--strategy intercept` brings the self filter its pre-shaped fingers need.
-STRATEGY_PRESETS = {"paper": "configs/paper.yaml", "intercept": "configs/intercept.yaml"}
+# `--strategy paper` is Algorithm 1 as printed (the paper's preset, not just its catch moment).
+STRATEGY_PRESETS = {"paper": "configs/paper.yaml"}
 
 
 def merged(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:

@@ -71,6 +71,9 @@ class DynamicGraspController:
         self.track.reset()
         self._last_check_s = -np.inf
         self.base_T_tcp_pred: np.ndarray | None = None   # where line 18 last aimed
+        # A timed close: when the jaws close and the TCP leaves the pre-grasp (controller clock).
+        self._close_at_s = self._descend_at_s = np.inf
+        self._descending = False
 
     def _enter(self, state: State, now_s: float) -> None:
         self.state = state
@@ -107,7 +110,7 @@ class DynamicGraspController:
     def horizon_s(self) -> float:
         """Line 18 looks where the target will be when the pads meet it: the descent, and the
         jaws' travel from the opening commanded to the tracked grasp's width."""
-        return self.cfg.descend_time_s + self.jaws.travel_s(self._tracking_opening(), self.track.width)
+        return self.strategy.contact_delay_s(self._tracking_opening(), self.track.width)
 
     def _tracking_opening(self) -> float:
         return self.strategy.opening_m(None if self.target is None else self.track.width)
@@ -122,6 +125,13 @@ class DynamicGraspController:
         stamp_s = result.stamp_ns * 1e-9
         self._tcp_now = base_T_tcp_now.copy()
         if self.state is State.GRASPING:
+            if self.strategy.times_close and not self._descending:
+                # Hovering: measure on and re-aim the pre-grasp at where the pads will meet it.
+                idx, expected = self.track.associate(grasps, features, stamp_s)
+                if idx is not None:
+                    self.track.add(grasps, idx, stamp_s, objects, expected)
+                    self._set_hover_goal(now_s)
+                return
             if self.strategy.watches_descent and not self.jaws.closing:
                 self._check_descent(grasps, features, objects, stamp_s, now_s)
                 return
@@ -172,7 +182,13 @@ class DynamicGraspController:
         if not self.strategy.fires(self.capture_p):
             return False
         self._enter(State.GRASPING, now_s)
-        self._set_grasp_goal(now_s)
+        if self.strategy.times_close:
+            plan = self.strategy.schedule(self.jaws.opening_m, self.track.width)
+            self._descending = False
+            self._close_at_s, self._descend_at_s = now_s + plan.close_s, now_s + plan.descend_s
+            self._set_hover_goal(now_s)
+        else:
+            self._set_grasp_goal(now_s)
         # What the controller believes, for the harness to score against the truth.
         self._emit("attempt_started", now_s, tcp_goal_xyz=self.goal.base_T_tcp[:3, 3].tolist(),
                    capture_p=self.capture_p,
@@ -203,6 +219,8 @@ class DynamicGraspController:
         jaws, width = self.jaws, self.track.width
         if jaws.closing:
             return max(jaws.contact_s(width) - now_s, 0.0)
+        if self.strategy.times_close:
+            return max(self._close_at_s - now_s, 0.0) + jaws.travel_s(jaws.opening_m, width)
         # As if the jaws closed from the grasp's entry, half the descent on (the paper's lead).
         since = now_s - self._state_since if self.state is State.GRASPING else 0.0
         return max(jaws.travel_s(jaws.opening_m, width) - since, 0.0) + 0.5 * self.cfg.descend_time_s
@@ -211,6 +229,11 @@ class DynamicGraspController:
         """Target briefly unseen: keep following its prediction, never trigger on it."""
         self.track.coasting = True
         self._set_pregrasp_goal(self._predicted_tcp(now_s + self.horizon_s))
+
+    def _set_hover_goal(self, now_s: float) -> None:
+        """A timed close before its descent: the pre-grasp over where the pads meet the target."""
+        self._last_check_s = now_s
+        self._set_pregrasp_goal(self._predicted_tcp(now_s + self._contact_delay_s(now_s)))
 
     def _set_pregrasp_goal(self, base_T_tcp_pred: np.ndarray) -> None:
         self.goal = MotionGoal(approach_pose(base_T_tcp_pred, self._tcp_now, self.cfg), self.track.twist())
@@ -243,9 +266,16 @@ class DynamicGraspController:
                 self._set_pregrasp_goal(self.base_T_tcp_pred)
             since = now_s - self._state_since
         if self.state is State.GRASPING:
-            near = np.linalg.norm(base_T_tcp_now[:3, 3] - self.goal.base_T_tcp[:3, 3]) \
-                < cfg.close_distance_m
-            if (near or since >= cfg.close_delay_s) and not self.jaws.closing:
+            if self.strategy.times_close:
+                if not self._descending and now_s >= self._descend_at_s:
+                    self._descending = True
+                    self._set_grasp_goal(now_s)
+                due_close = now_s >= self._close_at_s
+            else:
+                near = np.linalg.norm(base_T_tcp_now[:3, 3] - self.goal.base_T_tcp[:3, 3]) \
+                    < cfg.close_distance_m
+                due_close = near or since >= cfg.close_delay_s
+            if due_close and not self.jaws.closing:
                 self.jaws.close(now_s)
                 self.gripper_action = "close"
             if self.jaws.close_done(now_s):

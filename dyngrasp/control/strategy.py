@@ -2,12 +2,16 @@
 whether line 18 may fire on a prediction, and whether a descent goes on (base frame).
 
 `paper` is Algorithm 1 as printed: line 18's thresholds alone, the jaws closing from full
-opening. `intercept` pre-shapes the jaws to the tracked grasp's width plus a margin, fires only
-when a capture is likely where the target is predicted at contact (`capture.py`), and retreats
-from a descent that a new frame makes unlikely.
+opening once the TCP is down. `intercept` pre-shapes the jaws to the tracked grasp's width plus
+a margin, fires only when a capture is likely where the target is predicted at contact
+(`capture.py`), and retreats from a descent that a new frame makes unlikely. `timed_close`
+times the close to the descent: the pads meet the target soon after the TCP gets down, and the
+TCP re-aims at the pre-grasp on each new frame until it has to leave.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -16,16 +20,35 @@ from dyngrasp.control.capture import Body, Jaws, capture_probability
 from dyngrasp.control.predictors import Prediction
 from dyngrasp.geometry import tool_yaw
 
-__all__ = ["InterceptStrategy", "PaperStrategy", "make_strategy"]
+__all__ = ["CloseSchedule", "InterceptStrategy", "PaperStrategy", "TimedCloseStrategy", "make_strategy"]
+
+
+@dataclass(frozen=True)
+class CloseSchedule:
+    """A timed close, in seconds after line 18: when the jaws start closing, when the TCP leaves
+    the pre-grasp, and when the pads meet the target."""
+
+    close_s: float
+    descend_s: float
+    contact_s: float
 
 
 class PaperStrategy:
     """Line 18 on its thresholds, the jaws at full opening until they close."""
 
     watches_descent = False   # frames during the descent may abort it
+    times_close = False       # the close is scheduled at line 18 (`schedule`), not on arrival
 
     def __init__(self, cfg: ControllerConfig, gripper: GripperConfig):
         self.cfg, self.gripper = cfg, gripper
+
+    def travel_s(self, opening_m: float, width_m: float) -> float:
+        """From an opening of opening_m until the pads touch a body width_m wide (s)."""
+        return self.gripper.travel_time_s(opening_m, min(width_m, opening_m))
+
+    def contact_delay_s(self, opening_m: float, width_m: float) -> float:
+        """Line 18 -> the pads meet a target width_m wide, from jaws open to opening_m."""
+        return self.cfg.descend_time_s + self.travel_s(opening_m, width_m)
 
     def opening_m(self, grasp_width_m: float | None) -> float:
         """The opening while tracking a grasp this wide (None: none tracked)."""
@@ -77,5 +100,27 @@ class InterceptStrategy(PaperStrategy):
         return capture_p is not None and capture_p < self.cfg.capture_abort_p
 
 
+class TimedCloseStrategy(PaperStrategy):
+    """The close timed to the descent, from full opening: the jaws are `timed_close_margin_m`
+    wider than the tracked grasp when the TCP reaches it (`descend_time_s` after it leaves the
+    pre-grasp). The close starts at line 18 and the TCP hovers at the pre-grasp until it must
+    leave, or, when that margin is more than the close travels during a descent, the descent
+    starts at line 18 and the close waits. Frames until the descent re-aim the TCP: the last
+    one is a descent and the margin's travel from contact, not the whole close after it."""
+
+    times_close = True
+
+    def schedule(self, opening_m: float, width_m: float) -> CloseSchedule:
+        to_arrival = self.travel_s(opening_m, width_m + self.cfg.timed_close_margin_m)
+        descent = self.cfg.descend_time_s
+        close_s = max(descent - to_arrival, 0.0)
+        return CloseSchedule(close_s, max(to_arrival - descent, 0.0),
+                             close_s + self.travel_s(opening_m, width_m))
+
+    def contact_delay_s(self, opening_m: float, width_m: float) -> float:
+        return self.schedule(opening_m, width_m).contact_s
+
+
 def make_strategy(cfg: ControllerConfig, gripper: GripperConfig) -> PaperStrategy:
-    return {"paper": PaperStrategy, "intercept": InterceptStrategy}[cfg.strategy](cfg, gripper)
+    return {"paper": PaperStrategy, "intercept": InterceptStrategy,
+            "timed_close": TimedCloseStrategy}[cfg.strategy](cfg, gripper)

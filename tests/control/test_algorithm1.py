@@ -37,7 +37,8 @@ def empty(stamp_s: float) -> PerceptionResult:
     return PerceptionResult(GraspGroup(), np.zeros((0, 3)), int(stamp_s * 1e9), np.eye(4))
 
 
-PAPER = ControllerConfig(perception="oracle", approach_cone=0.0, object_centre=False, trigger_min_updates=0,
+PAPER = ControllerConfig(perception="oracle", strategy="paper", descend_time_s=0.1, approach_cone=0.0,
+                         object_centre=False, trigger_min_updates=0,
                          trigger_max_innovation_m=None, track_from_ready_m=None,
                          refine_while_grasping=True, grasp_top_down=False, grasp_extra_depth_m=0.0)
 # The test grasps (yaw 0) put the TCP at tool yaw pi: the ready pose faces the same way.
@@ -575,6 +576,58 @@ def test_the_descent_retreats_without_closing_when_the_fish_turns_away():
     out = c.step(0.2, above, 0.05)
     assert out.gripper_action is None and out.gripper_width_m == pytest.approx(0.05)
     assert out.goal.base_T_tcp[2, 3] > tcp[2, 3] + 0.03 - 1e-9   # back up at the pre-grasp
+
+
+# --- the timed close: the close timed to the descent, the TCP re-aiming until it leaves ---
+
+TIMED = PAPER.model_copy(update={"strategy": "timed_close", "refine_while_grasping": False,
+                                 "descend_time_s": 0.1, "timed_close_margin_m": 0.015})
+SPEED = GripperConfig().speed_m_s
+
+
+def test_the_timed_close_closes_at_line_18_re_aims_over_the_target_then_descends():
+    """A still 3 cm grasp under the TCP: line 18 fires and the jaws close at once from full
+    opening (0.367 s to contact). The TCP holds the pre-grasp and a frame that sees the fish
+    1 cm further moves it along; the descent starts when the jaws are 0.1 s (the descent) from
+    being 1.5 cm wider than the grasp, and a frame after that no longer moves the goal."""
+    g = np.array([0.5, 0.0, -0.2])
+    tcp = base_T_tcp_from_grasp(top_down_grasp(g), DEPTH)
+    pre = pregrasp_pose(tcp, TIMED.pregrasp_distance_m)
+    c = make_ctrl(TIMED)
+    c.on_perception(wide([g], 0.0, 0.03), 0.0, pre)
+    assert c.state is State.GRASPING
+    out = c.step(0.002, pre, 0.085)
+    assert out.gripper_action == "close"
+    assert c.jaws.contact_s(0.03) == pytest.approx(0.002 + (0.085 - 0.03) / SPEED)
+    np.testing.assert_allclose(out.goal.base_T_tcp[:3, 3], pre[:3, 3], atol=1e-9)   # hovering
+    c.on_perception(wide([g + [0.0, 0.01, 0.0]], 0.033, 0.03), 0.05, pre)
+    assert c.goal.base_T_tcp[1, 3] > 0.005 and c.goal.base_T_tcp[2, 3] == pytest.approx(pre[2, 3])
+    descent_s = (0.085 - 0.045) / SPEED - 0.1
+    assert c.step(descent_s - 0.005, pre, 0.06).goal.base_T_tcp[2, 3] == pytest.approx(pre[2, 3])
+    down = c.step(descent_s + 0.002, pre, 0.05).goal.base_T_tcp
+    assert down[2, 3] < pre[2, 3] - TIMED.pregrasp_distance_m + 1e-6   # the grasp itself
+    c.on_perception(wide([g + [0.0, 0.03, 0.0]], descent_s, 0.03), descent_s + 0.01, pre)
+    np.testing.assert_allclose(c.goal.base_T_tcp, down)
+
+
+def test_a_timed_close_with_a_wide_margin_descends_at_once_and_the_close_waits():
+    """5 cm of margin: the jaws may close only 0.5 cm before the TCP is down (0.033 s of a
+    0.1 s descent), so the descent starts at line 18 and the close 0.067 s after it."""
+    g = np.array([0.5, 0.0, -0.2])
+    pre = pregrasp_pose(base_T_tcp_from_grasp(top_down_grasp(g), DEPTH), TIMED.pregrasp_distance_m)
+    c = make_ctrl(TIMED.model_copy(update={"timed_close_margin_m": 0.05}))
+    c.on_perception(wide([g], 0.0, 0.03), 0.0, pre)
+    out = c.step(0.002, pre, 0.085)
+    assert out.gripper_action is None and out.goal.base_T_tcp[2, 3] < pre[2, 3] - 0.03
+    assert c.step(0.06, pre, 0.085).gripper_action is None
+    assert c.step(0.068, pre, 0.085).gripper_action == "close"
+
+
+@pytest.mark.parametrize("margin, delay", [(0.015, 0.055 / SPEED), (0.05, 0.1 - 0.005 / SPEED + 0.055 / SPEED)])
+def test_the_timed_close_horizon_is_its_contact_time(margin, delay):
+    c = make_ctrl(TIMED.model_copy(update={"timed_close_margin_m": margin}))
+    c.on_perception(wide([[0.5, 0.0, -0.2]], 0.0, 0.03), 0.0, FAR_TCP)
+    assert c.horizon_s == pytest.approx(delay)
 
 
 def test_a_bad_strategy_or_predictor_name_is_a_config_error_naming_the_field():

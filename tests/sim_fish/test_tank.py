@@ -206,25 +206,29 @@ def test_noise_drops_grazing_returns_and_keeps_frontal_ones():
     assert 0.5 < (under[:60] == 0).mean() < 0.7 and (under[60:] == 0).mean() < 0.02
 
 
-def test_the_intercept_preset_filters_its_pre_shaped_fingers():
-    """Fingers pre-shaped to 6 cm stand inside the open fingers' self-filter boxes: the
-    intercept preset's boxes reach in that far (the wrist camera must not see its own fingers
-    as objects next to the target)."""
+def test_the_self_filter_removes_fingers_closed_to_6_cm():
+    """Fingers closed to 6 cm (a timed close still looking, intercept's pre-shaped ones) stand
+    1.5 cm inside boxes made for open fingers: the default boxes reach in that far, so the wrist
+    camera does not see its own fingers as objects next to the target."""
+    from dyngrasp.config import BoxConfig
     from dyngrasp.perception.cloud import cloud_from_rgbd, outside_boxes
-    from dyngrasp.presets import with_overrides
     from robots.model import RobotModel
 
-    left = {}
-    for strategy in ("paper", "intercept"):
-        cfg = with_overrides(CellConfig(), strategy=strategy, count=0)
-        tank = FishTank(cfg, seed=0)
-        tank.gripper.command_width(0.06)
-        tank.step(1500)
-        f = tank.capture()
-        c = cloud_from_rgbd(f.rgb, f.depth, f.K, 0.1, 3.0)
-        near = c.points[:, 2] < 0.25          # the fingers, below the camera
-        keep = outside_boxes(c.points, RobotModel(cfg.robot).tcp_T_cam, cfg.perception.self_filter_tcp)
-        left[strategy] = int((near & keep).sum()), int(near.sum())
-        tank.close()
-    assert left["paper"][0] > 0.5 * left["paper"][1]        # the open fingers' boxes miss them
-    assert left["intercept"][0] < 0.05 * left["intercept"][1]
+    cfg = CellConfig.model_validate({"sim": {"fish": {"count": 0}}})
+    boxes = cfg.perception.self_filter_tcp
+    open_only = tuple(BoxConfig(min_xyz=(b.min_xyz[0], 0.0375, b.min_xyz[2]), max_xyz=b.max_xyz)
+                      if b.min_xyz[1] > 0 else
+                      BoxConfig(min_xyz=b.min_xyz, max_xyz=(b.max_xyz[0], -0.0375, b.max_xyz[2]))
+                      if b.max_xyz[1] < 0 else b for b in boxes)
+    tank = FishTank(cfg, seed=0)
+    tank.gripper.command_width(0.06)
+    tank.step(1500)
+    f = tank.capture()
+    tank.close()
+    c = cloud_from_rgbd(f.rgb, f.depth, f.K, 0.1, 3.0)
+    near = c.points[:, 2] < 0.25          # the fingers, below the camera
+    tcp_T_cam = RobotModel(cfg.robot).tcp_T_cam
+    left = {name: int((near & outside_boxes(c.points, tcp_T_cam, b)).sum())
+            for name, b in (("default", boxes), ("open only", open_only))}
+    assert left["open only"] > 0.5 * near.sum()        # boxes for open fingers miss them
+    assert left["default"] < 0.05 * near.sum()
