@@ -339,8 +339,8 @@ class ControllerConfig(_Section):
         "on two cores (22 ms) and the transport. The paper's perception on a GPU: 0.1."))
     descend_time_s: float = Field(0.25, ge=0, le=1, description=(
         "Pre-grasp -> grasp as the arm moves it (measured): timed_close times the close to it; "
-        "paper and intercept count it in the horizon (configs/paper.yaml: 0.1, what they were "
-        "tuned with)."))
+        "paper and intercept count it in the horizon (configs/paper.yaml and "
+        "configs/intercept.yaml: 0.1, what they were tuned with)."))
     strategy: Literal["paper", "intercept", "timed_close"] = Field("timed_close", description=(
         "The moment of the catch. paper: line 18 fires on its thresholds and the jaws close "
         "from full opening. intercept: while servoing the jaws open only to the tracked "
@@ -368,9 +368,10 @@ class ControllerConfig(_Section):
     body_length_m: float = Field(0.10, gt=0, le=1, description=(
         "intercept: a target's length until its cloud segment has shown both its ends (m)."))
     close_distance_m: float = Field(0.01, gt=0, le=0.1, description=(
-        "Close once the TCP is this near the grasp: fingers closing on the way down land on "
+        "paper, intercept: close once the TCP is this near the grasp: fingers closing on the way down land on "
         "the fish's back and push it away."))
-    close_delay_s: float = Field(0.4, ge=0, le=1, description="Grasp entry -> close, at the latest.")
+    close_delay_s: float = Field(0.4, ge=0, le=1, description=(
+        "paper, intercept: grasp entry -> close, at the latest."))
     grasp_extra_depth_m: float = Field(0.015, ge=0, le=0.05, description=(
         "The grasp goal (not the pre-grasp) this much further along the approach than the "
         "detected grasp's depth: the camera sees a fish's back (or the water above it), and "

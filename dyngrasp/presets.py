@@ -16,8 +16,9 @@ from dyngrasp.config import CellConfig, parse_config
 from dyngrasp.paths import REPO_ROOT
 
 PERCEPTION_PRESETS = {"oracle": "configs/oracle.yaml"}
-# `--strategy paper` is Algorithm 1 as printed (the paper's preset, not just its catch moment).
-STRATEGY_PRESETS = {"paper": "configs/paper.yaml"}
+# `--strategy paper` is Algorithm 1 as printed (the paper's preset, not just its catch moment);
+# `--strategy intercept` brings the descent time it was measured with.
+STRATEGY_PRESETS = {"paper": "configs/paper.yaml", "intercept": "configs/intercept.yaml"}
 
 
 def merged(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:

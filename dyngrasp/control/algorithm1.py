@@ -4,7 +4,7 @@ LIFTING -> TRANSPORT -> READY. It sees perception results and robot state only.
 Each perception result runs lines 6-25 (select or associate, buffer, predict, trigger or
 pre-grasp target); `step` runs at the servo rate and returns a `ControllerOutput`. What is
 tracked and predicted lives in `target_track.py`, the poses and line 18's test in
-`grasp_poses.py`, the moment of the catch (`paper` or `intercept`) in `strategy.py`, the jaws'
+`grasp_poses.py`, the moment of the catch (`timed_close`, `paper` or `intercept`) in `strategy.py`, the jaws'
 timing in `jaws.py`; `dyngrasp/cell.py` wires it to the servo.
 """
 
@@ -15,7 +15,8 @@ from typing import Callable
 import numpy as np
 
 from dyngrasp.config import ControllerConfig, GripperConfig
-from dyngrasp.control.grasp_poses import approach_pose, drop_pose, trigger_reached, usable_grasps
+from dyngrasp.control.grasp_poses import (approach_pose, drop_pose, pregrasp_pose, trigger_reached,
+                                          usable_grasps)
 from dyngrasp.control.jaws import JawsCommand
 from dyngrasp.control.outputs import ControllerOutput, Event, MotionGoal, State
 from dyngrasp.control.predictors import Prediction, Predictor
@@ -43,8 +44,8 @@ class DynamicGraspController:
         self.region, self.surface_z = target_region, surface_z
         self.base_T_ready, self.base_T_drop = base_T_ready, base_T_drop
         self.on_event = on_event or (lambda e: None)
-        self.configure(cfg)
         self.state = State.READY
+        self.configure(cfg)
         self.goal = MotionGoal(base_T_ready.copy(), np.zeros(6))
         self.gripper_action: str | None = "open"
         self.jaws = JawsCommand(gripper)
@@ -72,12 +73,14 @@ class DynamicGraspController:
         self._last_check_s = -np.inf
         self.base_T_tcp_pred: np.ndarray | None = None   # where line 18 last aimed
         # A timed close: when the jaws close and the TCP leaves the pre-grasp (controller clock).
-        self._close_at_s = self._descend_at_s = np.inf
+        self._fired_s, self._close_at_s, self._descend_at_s = 0.0, np.inf, np.inf
         self._descending = False
 
     def _enter(self, state: State, now_s: float) -> None:
         self.state = state
         self._state_since = now_s
+        if state is not State.GRASPING:
+            self.strategy = self._next_strategy
 
     def _emit(self, kind: str, now_s: float, **data) -> None:
         self.on_event(Event(kind, now_s, data))
@@ -101,15 +104,19 @@ class DynamicGraspController:
         self._go_ready(now_s, reason)
 
     def configure(self, cfg: ControllerConfig) -> None:
-        """Swap in validated parameters (the tracker and predictor keep theirs)."""
+        """Swap in validated parameters (the tracker and predictor keep theirs). A grasp under
+        way finishes on the strategy it started with."""
         self.cfg = cfg
         self.track.cfg = self.track.estimator.cfg = cfg
-        self.strategy = make_strategy(cfg, self.gripper_cfg)
+        self._next_strategy = make_strategy(cfg, self.gripper_cfg)
+        if self.state is not State.GRASPING:
+            self.strategy = self._next_strategy
 
     @property
     def horizon_s(self) -> float:
-        """Line 18 looks where the target will be when the pads meet it: the descent, and the
-        jaws' travel from the opening commanded to the tracked grasp's width."""
+        """Line 18 looks where the target will be when the pads meet it: when the jaws start
+        closing (the strategy's), then their travel from the opening commanded to the tracked
+        grasp's width."""
         return self.strategy.contact_delay_s(self._tracking_opening(), self.track.width)
 
     def _tracking_opening(self) -> float:
@@ -130,6 +137,7 @@ class DynamicGraspController:
                 idx, expected = self.track.associate(grasps, features, stamp_s)
                 if idx is not None:
                     self.track.add(grasps, idx, stamp_s, objects, expected)
+                    self._time_close()          # for the width now measured
                     self._set_hover_goal(now_s)
                 return
             if self.strategy.watches_descent and not self.jaws.closing:
@@ -183,14 +191,13 @@ class DynamicGraspController:
             return False
         self._enter(State.GRASPING, now_s)
         if self.strategy.times_close:
-            plan = self.strategy.schedule(self.jaws.opening_m, self.track.width)
-            self._descending = False
-            self._close_at_s, self._descend_at_s = now_s + plan.close_s, now_s + plan.descend_s
+            self._fired_s, self._descending = now_s, False
+            self._time_close()
             self._set_hover_goal(now_s)
         else:
             self._set_grasp_goal(now_s)
         # What the controller believes, for the harness to score against the truth.
-        self._emit("attempt_started", now_s, tcp_goal_xyz=self.goal.base_T_tcp[:3, 3].tolist(),
+        self._emit("attempt_started", now_s, tcp_goal_xyz=self._grasp_goal(now_s).base_T_tcp[:3, 3].tolist(),
                    capture_p=self.capture_p,
                    **self.track.belief(now_s, now_s + self._contact_delay_s(now_s)))
         return True
@@ -230,10 +237,22 @@ class DynamicGraspController:
         self.track.coasting = True
         self._set_pregrasp_goal(self._predicted_tcp(now_s + self.horizon_s))
 
+    def _time_close(self) -> None:
+        """A timed close: when the jaws close (unless closing) and the TCP leaves the pre-grasp,
+        for the tracked width, from line 18 or from the close under way."""
+        jaws, width = self.jaws, self.track.width
+        if jaws.closing:
+            self._descend_at_s = self.strategy.descend_at_s(jaws.close_started_s, jaws.close_from_m, width)
+            return
+        plan = self.strategy.schedule(jaws.opening_m, width)
+        self._close_at_s, self._descend_at_s = self._fired_s + plan.close_s, self._fired_s + plan.descend_s
+
     def _set_hover_goal(self, now_s: float) -> None:
-        """A timed close before its descent: the pre-grasp over where the pads meet the target."""
+        """A timed close before its descent: the pre-grasp, held still (no cone, no twist: the
+        contact's moment is fixed), over where the pads meet the target."""
         self._last_check_s = now_s
-        self._set_pregrasp_goal(self._predicted_tcp(now_s + self._contact_delay_s(now_s)))
+        tcp = self._predicted_tcp(now_s + self._contact_delay_s(now_s))
+        self.goal = MotionGoal(pregrasp_pose(tcp, self.cfg.pregrasp_distance_m), np.zeros(6))
 
     def _set_pregrasp_goal(self, base_T_tcp_pred: np.ndarray) -> None:
         self.goal = MotionGoal(approach_pose(base_T_tcp_pred, self._tcp_now, self.cfg), self.track.twist())
@@ -242,11 +261,14 @@ class DynamicGraspController:
         return self.track.predicted_tcp(at_s, self._tcp_now, self._neutral_yaw)
 
     def _set_grasp_goal(self, now_s: float) -> None:
-        # Where the pads will meet the target.
         self._last_check_s = now_s
+        self.goal = self._grasp_goal(now_s)
+
+    def _grasp_goal(self, now_s: float) -> MotionGoal:
+        """Where the pads will meet the target."""
         tcp = self._predicted_tcp(now_s + self._contact_delay_s(now_s))
         tcp[:3, 3] += self.cfg.grasp_extra_depth_m * tcp[:3, 2]   # TCP z is the approach
-        self.goal = MotionGoal(tcp, self.track.twist())
+        return MotionGoal(tcp, self.track.twist())
 
     # --- servo-rate step ---------------------------------------------------------------------
 
@@ -278,6 +300,8 @@ class DynamicGraspController:
             if due_close and not self.jaws.closing:
                 self.jaws.close(now_s)
                 self.gripper_action = "close"
+                if self.strategy.times_close and not self._descending:
+                    self._time_close()     # from the tick it really started on
             if self.jaws.close_done(now_s):
                 self.jaws.stop()
                 self._emit("gripper_closed", now_s, width_m=gripper_width_m,

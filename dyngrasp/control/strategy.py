@@ -111,11 +111,17 @@ class TimedCloseStrategy(PaperStrategy):
     times_close = True
 
     def schedule(self, opening_m: float, width_m: float) -> CloseSchedule:
+        """For jaws open to opening_m and a target width_m wide, from line 18."""
         to_arrival = self.travel_s(opening_m, width_m + self.cfg.timed_close_margin_m)
         descent = self.cfg.descend_time_s
         close_s = max(descent - to_arrival, 0.0)
         return CloseSchedule(close_s, max(to_arrival - descent, 0.0),
                              close_s + self.travel_s(opening_m, width_m))
+
+    def descend_at_s(self, close_started_s: float, close_from_m: float, width_m: float) -> float:
+        """When the TCP leaves the pre-grasp for a close under way (controller clock)."""
+        return close_started_s + self.travel_s(close_from_m, width_m + self.cfg.timed_close_margin_m) \
+            - self.cfg.descend_time_s
 
     def contact_delay_s(self, opening_m: float, width_m: float) -> float:
         return self.schedule(opening_m, width_m).contact_s

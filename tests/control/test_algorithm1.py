@@ -146,7 +146,7 @@ def test_lost_target_goes_ready_and_reinitialises(ctrl):
 
 
 def test_paper_mode_loses_target_on_the_first_empty_frame(ctrl):
-    ctrl.cfg = ControllerConfig(lost_after_s=0.0)
+    ctrl.cfg = PAPER.model_copy(update={"lost_after_s": 0.0})
     ctrl.on_perception(result([[0.4, 0.0, -0.2]], 0.0), 0.1, FAR_TCP)
     ctrl.on_perception(empty(0.033), 0.133, FAR_TCP)
     assert ctrl.state is State.READY
@@ -621,6 +621,67 @@ def test_a_timed_close_with_a_wide_margin_descends_at_once_and_the_close_waits()
     assert out.gripper_action is None and out.goal.base_T_tcp[2, 3] < pre[2, 3] - 0.03
     assert c.step(0.06, pre, 0.085).gripper_action is None
     assert c.step(0.068, pre, 0.085).gripper_action == "close"
+
+
+@pytest.mark.parametrize("width, close_s, descend_s", [(0.03, 0.0, 0.04 / SPEED - 0.25),
+                                                      (0.04, 0.25 - 0.03 / SPEED, 0.0)])
+def test_the_default_timed_close_closes_first_for_a_thin_fish_and_descends_first_for_a_wide_one(
+        width, close_s, descend_s):
+    """The arm's 0.25 s descent, 1.5 cm of margin: for a 3 cm fish the jaws close 0.017 s
+    before the descent; for a 4 cm one the close to 5.5 cm is shorter than the descent."""
+    from dyngrasp.control.strategy import TimedCloseStrategy
+
+    plan = TimedCloseStrategy(ControllerConfig(), GripperConfig()).schedule(0.085, width)
+    assert (plan.close_s, plan.descend_s) == (pytest.approx(close_s), pytest.approx(descend_s))
+    assert plan.contact_s == pytest.approx(close_s + (0.085 - width) / SPEED)
+
+
+def test_a_timed_close_hovers_over_where_a_moving_fish_will_be_at_contact():
+    """A fish swimming +y at 0.1 m/s: the hover goal is the pre-grasp over where it will be
+    when the pads meet it, held still (no twist)."""
+    c = make_ctrl(TIMED)
+    v = np.array([0.0, 0.1, 0.0])
+    g0 = np.array([0.5, -0.05, -0.2])
+    for k in range(3):
+        t = 0.033 * k
+        c.on_perception(wide([g0 + v * t], t, 0.03), t, FAR_TCP)
+    aim = pregrasp_pose(c.base_T_tcp_pred, TIMED.pregrasp_distance_m)
+    t = 0.1
+    c.on_perception(wide([g0 + v * t], t, 0.03), t, aim)
+    assert c.state is State.GRASPING
+    contact_s = t + (0.085 - 0.03) / SPEED
+    fish_then = base_T_tcp_from_grasp(top_down_grasp(g0 + v * contact_s), DEPTH)
+    np.testing.assert_allclose(c.goal.base_T_tcp[:2, 3], fish_then[:2, 3], atol=1e-6)
+    assert not c.goal.twist.any()
+
+
+def test_a_wider_fish_seen_while_hovering_brings_the_descent_forward():
+    """The jaws must still be 1.5 cm wider than the fish when the TCP gets down: a frame that
+    measures 4 cm instead of 3 moves the descent 1 cm of travel (0.067 s) earlier."""
+    g = np.array([0.5, 0.0, -0.2])
+    pre = pregrasp_pose(base_T_tcp_from_grasp(top_down_grasp(g), DEPTH), TIMED.pregrasp_distance_m)
+    c = make_ctrl(TIMED)
+    c.on_perception(wide([g], 0.0, 0.03), 0.0, pre)
+    c.step(0.002, pre, 0.085)
+    before = c._descend_at_s
+    c.on_perception(wide([g], 0.033, 0.04), 0.04, pre)
+    assert c.track.width == pytest.approx(0.04)
+    assert c._descend_at_s == pytest.approx(before - 0.01 / SPEED)
+
+
+def test_a_strategy_change_waits_for_the_grasp_under_way():
+    """Reconfigured to paper while a timed close hovers: it closes and descends on its own
+    schedule, and the next attempt is paper's."""
+    g = np.array([0.5, 0.0, -0.2])
+    pre = pregrasp_pose(base_T_tcp_from_grasp(top_down_grasp(g), DEPTH), TIMED.pregrasp_distance_m)
+    c = make_ctrl(TIMED)
+    c.on_perception(wide([g], 0.0, 0.03), 0.0, pre)
+    c.configure(PAPER)
+    assert c.step(0.002, pre, 0.085).gripper_action == "close"
+    assert c.step(0.2, pre, 0.06).goal.base_T_tcp[2, 3] < pre[2, 3] - 0.03   # its descent
+    c.step(0.7, pre, 0.0)                    # closed on nothing: lifting, then a miss
+    c.step(0.71, pre, 0.0)
+    assert c.state is State.READY and c.strategy.times_close is False
 
 
 @pytest.mark.parametrize("margin, delay", [(0.015, 0.055 / SPEED), (0.05, 0.1 - 0.005 / SPEED + 0.055 / SPEED)])
