@@ -1,5 +1,6 @@
-"""Grasp-success detector: a fish is caught when it is >= 5 cm above the water surface with both
-pads touching it, continuously for >= 1 s."""
+"""Grasp-success detector: a fish is caught when it is >= 5 cm above the water surface in the
+grasp, continuously for >= 1 s. In the grasp: both pads touch it, or it touches one and a fish
+beside it the other (two fish lifted side by side in one close)."""
 
 from __future__ import annotations
 
@@ -38,9 +39,9 @@ class CatchDetector:
         return left, right
 
     def held(self) -> set[int]:
-        """Fish touched by both pads right now."""
+        """Fish in the grasp right now: touching a pad while both pads touch fish."""
         left, right = self.touching()
-        return left & right
+        return left | right if left and right else set()
 
     def update(self, now_s: float) -> list[int]:
         held = self.held()

@@ -232,3 +232,18 @@ def test_the_self_filter_removes_fingers_closed_to_6_cm():
             for name, b in (("default", boxes), ("open only", open_only))}
     assert left["open only"] > 0.5 * near.sum()        # boxes for open fingers miss them
     assert left["default"] < 0.05 * near.sum()
+
+
+def test_two_fish_lifted_side_by_side_in_one_close_are_both_caught():
+    """Each pad on a different fish, both 5 cm above the water for a second: two catches. A
+    fish on one pad alone, or on the outside of the grasp with no fish on the other pad, is
+    not held."""
+    tank = FishTank(CellConfig.model_validate({"sim": {"fish": {"count": 3}}}), seed=0)
+    det = tank.catches
+    det.touching = lambda: ({0}, {1})
+    tank.data.xpos[det.school.body_ids, 2] = tank.cfg.sim.tank.water_z + 0.1
+    assert det.held() == {0, 1}
+    assert det.update(0.0) == [] and det.update(1.01) == [0, 1]
+    det.touching = lambda: ({2}, set())
+    assert det.held() == set() and det.update(2.0) == [] and det.update(3.1) == []
+    tank.close()
