@@ -4,8 +4,8 @@ LIFTING -> TRANSPORT -> READY. It sees perception results and robot state only.
 Each perception result runs lines 6-25 (select or associate, buffer, predict, trigger or
 pre-grasp target); `step` runs at the servo rate and returns a `ControllerOutput`. What is
 tracked and predicted lives in `target_track.py`, the poses and line 18's test in
-`grasp_poses.py`, the moment of the catch (`timed_close`, `paper` or `intercept`) in `strategy.py`, the jaws'
-timing in `jaws.py`; `dyngrasp/cell.py` wires it to the servo.
+`grasp_poses.py`, the moment of the catch (`timed_close`, `paper` or `intercept`) in
+`strategy.py`, the jaws' timing in `jaws.py`; `dyngrasp/cell.py` wires it to the servo.
 """
 
 from __future__ import annotations
@@ -197,8 +197,8 @@ class DynamicGraspController:
         else:
             self._set_grasp_goal(now_s)
         # What the controller believes, for the harness to score against the truth.
-        self._emit("attempt_started", now_s, tcp_goal_xyz=self._grasp_goal(now_s).base_T_tcp[:3, 3].tolist(),
-                   capture_p=self.capture_p,
+        grasp_xyz = self._grasp_goal(now_s).base_T_tcp[:3, 3]   # a timed close hovers first
+        self._emit("attempt_started", now_s, tcp_goal_xyz=grasp_xyz.tolist(), capture_p=self.capture_p,
                    **self.track.belief(now_s, now_s + self._contact_delay_s(now_s)))
         return True
 
@@ -242,10 +242,12 @@ class DynamicGraspController:
         for the tracked width, from line 18 or from the close under way."""
         jaws, width = self.jaws, self.track.width
         if jaws.closing:
-            self._descend_at_s = self.strategy.descend_at_s(jaws.close_started_s, jaws.close_from_m, width)
+            self._descend_at_s = self.strategy.descend_at_s(jaws.close_started_s, jaws.close_from_m,
+                                                            width)
             return
         plan = self.strategy.schedule(jaws.opening_m, width)
-        self._close_at_s, self._descend_at_s = self._fired_s + plan.close_s, self._fired_s + plan.descend_s
+        self._close_at_s = self._fired_s + plan.close_s
+        self._descend_at_s = self._fired_s + plan.descend_s
 
     def _set_hover_goal(self, now_s: float) -> None:
         """A timed close before its descent: the pre-grasp, held still (no cone, no twist: the
