@@ -48,6 +48,10 @@ class GripperConfig(_Section):
         """Seconds for the opening to go from from_m to to_m (m) at speed_m_s."""
         return abs(float(from_m) - float(to_m)) / self.speed_m_s
 
+    def contact_travel_s(self, from_m: float, width_m: float) -> float:
+        """Seconds from an opening of from_m (m) until the pads touch a body width_m wide."""
+        return self.travel_time_s(from_m, min(width_m, from_m))
+
 
 class CameraConfig(_Section):
     """L515-like wrist camera (intrinsics follow from the size and the vertical field of view)."""
@@ -368,8 +372,8 @@ class ControllerConfig(_Section):
     body_length_m: float = Field(0.10, gt=0, le=1, description=(
         "intercept: a target's length until its cloud segment has shown both its ends (m)."))
     close_distance_m: float = Field(0.01, gt=0, le=0.1, description=(
-        "paper, intercept: close once the TCP is this near the grasp: fingers closing on the way down land on "
-        "the fish's back and push it away."))
+        "paper, intercept: close once the TCP is this near the grasp: fingers closing on the way "
+        "down land on the fish's back and push it away."))
     close_delay_s: float = Field(0.4, ge=0, le=1, description=(
         "paper, intercept: grasp entry -> close, at the latest."))
     grasp_extra_depth_m: float = Field(0.015, ge=0, le=0.05, description=(

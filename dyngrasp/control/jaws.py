@@ -23,7 +23,7 @@ class JawsCommand:
 
     def travel_s(self, from_m: float, width_m: float) -> float:
         """From an opening of from_m until the pads touch a body width_m wide (s)."""
-        return self.gripper.travel_time_s(from_m, min(width_m, from_m))
+        return self.gripper.contact_travel_s(from_m, width_m)
 
     def close(self, now_s: float) -> None:
         self.closing = True

@@ -42,13 +42,9 @@ class PaperStrategy:
     def __init__(self, cfg: ControllerConfig, gripper: GripperConfig):
         self.cfg, self.gripper = cfg, gripper
 
-    def travel_s(self, opening_m: float, width_m: float) -> float:
-        """From an opening of opening_m until the pads touch a body width_m wide (s)."""
-        return self.gripper.travel_time_s(opening_m, min(width_m, opening_m))
-
     def contact_delay_s(self, opening_m: float, width_m: float) -> float:
         """Line 18 -> the pads meet a target width_m wide, from jaws open to opening_m."""
-        return self.cfg.descend_time_s + self.travel_s(opening_m, width_m)
+        return self.cfg.descend_time_s + self.gripper.contact_travel_s(opening_m, width_m)
 
     def opening_m(self, grasp_width_m: float | None) -> float:
         """The opening while tracking a grasp this wide (None: none tracked)."""
@@ -112,16 +108,17 @@ class TimedCloseStrategy(PaperStrategy):
 
     def schedule(self, opening_m: float, width_m: float) -> CloseSchedule:
         """For jaws open to opening_m and a target width_m wide, from line 18."""
-        to_arrival = self.travel_s(opening_m, width_m + self.cfg.timed_close_margin_m)
-        descent = self.cfg.descend_time_s
-        close_s = max(descent - to_arrival, 0.0)
-        return CloseSchedule(close_s, max(to_arrival - descent, 0.0),
-                             close_s + self.travel_s(opening_m, width_m))
+        close_s = max(self.cfg.descend_time_s - self._to_arrival_s(opening_m, width_m), 0.0)
+        return CloseSchedule(close_s, self.descend_at_s(close_s, opening_m, width_m),
+                             close_s + self.gripper.contact_travel_s(opening_m, width_m))
 
     def descend_at_s(self, close_started_s: float, close_from_m: float, width_m: float) -> float:
-        """When the TCP leaves the pre-grasp for a close under way (controller clock)."""
-        return close_started_s + self.travel_s(close_from_m, width_m + self.cfg.timed_close_margin_m) \
-            - self.cfg.descend_time_s
+        """When the TCP leaves the pre-grasp for a close started at close_started_s."""
+        return close_started_s + self._to_arrival_s(close_from_m, width_m) - self.cfg.descend_time_s
+
+    def _to_arrival_s(self, opening_m: float, width_m: float) -> float:
+        """The close from opening_m until the jaws are the margin wider than width_m."""
+        return self.gripper.contact_travel_s(opening_m, width_m + self.cfg.timed_close_margin_m)
 
     def contact_delay_s(self, opening_m: float, width_m: float) -> float:
         return self.schedule(opening_m, width_m).contact_s

@@ -216,10 +216,9 @@ def test_the_self_filter_removes_fingers_closed_to_6_cm():
 
     cfg = CellConfig.model_validate({"sim": {"fish": {"count": 0}}})
     boxes = cfg.perception.self_filter_tcp
-    open_only = tuple(BoxConfig(min_xyz=(b.min_xyz[0], 0.0375, b.min_xyz[2]), max_xyz=b.max_xyz)
-                      if b.min_xyz[1] > 0 else
-                      BoxConfig(min_xyz=b.min_xyz, max_xyz=(b.max_xyz[0], -0.0375, b.max_xyz[2]))
-                      if b.max_xyz[1] < 0 else b for b in boxes)
+    open_only = (BoxConfig(min_xyz=(-0.016, 0.0375, -0.0525), max_xyz=(0.016, 0.0555, 0.005)),
+                 BoxConfig(min_xyz=(-0.016, -0.0555, -0.0525), max_xyz=(0.016, -0.0375, 0.005)),
+                 boxes[2])
     tank = FishTank(cfg, seed=0)
     tank.gripper.command_width(0.06)
     tank.step(1500)
