@@ -267,10 +267,12 @@ class DynamicGraspController:
         self.goal = self._grasp_goal(now_s)
 
     def _grasp_goal(self, now_s: float) -> MotionGoal:
-        """Where the pads will meet the target."""
+        """Where the pads will meet the target. A timed close holds it still like the hover
+        (no twist): the target swims into the jaws at the moment fixed for it, and a twist fed
+        forward to a still goal would rest the TCP twist / gain ahead of it."""
         tcp = self._predicted_tcp(now_s + self._contact_delay_s(now_s))
         tcp[:3, 3] += self.cfg.grasp_extra_depth_m * tcp[:3, 2]   # TCP z is the approach
-        return MotionGoal(tcp, self.track.twist())
+        return MotionGoal(tcp, np.zeros(6) if self.strategy.times_close else self.track.twist())
 
     # --- servo-rate step ---------------------------------------------------------------------
 

@@ -589,7 +589,8 @@ def test_the_timed_close_closes_at_line_18_re_aims_over_the_target_then_descends
     """A still 3 cm grasp under the TCP: line 18 fires and the jaws close at once from full
     opening (0.367 s to contact). The TCP holds the pre-grasp and a frame that sees the fish
     1 cm further moves it along; the descent starts when the jaws are 0.1 s (the descent) from
-    being 1.5 cm wider than the grasp, and a frame after that no longer moves the goal."""
+    being 1.5 cm wider than the grasp, to a goal held still (no twist), and a frame after that
+    no longer moves it."""
     g = np.array([0.5, 0.0, -0.2])
     tcp = base_T_tcp_from_grasp(top_down_grasp(g), DEPTH)
     pre = pregrasp_pose(tcp, TIMED.pregrasp_distance_m)
@@ -604,8 +605,10 @@ def test_the_timed_close_closes_at_line_18_re_aims_over_the_target_then_descends
     assert c.goal.base_T_tcp[1, 3] > 0.005 and c.goal.base_T_tcp[2, 3] == pytest.approx(pre[2, 3])
     descent_s = (0.085 - 0.045) / SPEED - 0.1
     assert c.step(descent_s - 0.005, pre, 0.06).goal.base_T_tcp[2, 3] == pytest.approx(pre[2, 3])
-    down = c.step(descent_s + 0.002, pre, 0.05).goal.base_T_tcp
+    descending = c.step(descent_s + 0.002, pre, 0.05).goal
+    down = descending.base_T_tcp
     assert down[2, 3] < pre[2, 3] - TIMED.pregrasp_distance_m + 1e-6   # the grasp itself
+    assert not descending.twist.any()   # held still: the fish swims into the jaws
     c.on_perception(wide([g + [0.0, 0.03, 0.0]], descent_s, 0.03), descent_s + 0.01, pre)
     np.testing.assert_allclose(c.goal.base_T_tcp, down)
 
