@@ -155,11 +155,15 @@ def aggregate(episodes: list[dict], settings: dict) -> dict:
     ttg = [t for e in episodes for t in e["time_to_grasp_s"]]
     hunt = [t for e in episodes for t in e.get("hunt_time_s", [])]
     failures = {c: sum(e["failures"].get(c, 0) for e in episodes) for c in FAILURE_CAUSES}
+    sim_s = sum(e["sim_s"] for e in episodes)
     return {
         "episodes": len(episodes), "attempts": attempts, "catches": catches,
         "attempt_success_rate": catches / attempts if attempts else 0.0,
         "attempt_success_rate_ci95": success_ci95(catches, attempts),
         "object_success_rate": caught / fish if fish else 0.0,
+        # An episode ends when its tank is empty: a quicker cell catches more per minute.
+        "fish_per_min": 60.0 * caught / sim_s if sim_s > 0 else 0.0,
+        "aborted_descents": failures["descent_aborted"],
         "time_to_grasp_s_median": float(np.median(ttg)) if ttg else None,
         "time_to_grasp_s_p90": float(np.percentile(ttg, 90)) if ttg else None,
         "hunt_time_s_median": float(np.median(hunt)) if hunt else None,
@@ -167,7 +171,7 @@ def aggregate(episodes: list[dict], settings: dict) -> dict:
         "failures": failures,
         "lost_tracks": sum(e["lost_tracks"] for e in episodes),
         "trigger_error": estimate_error_summary(episodes),
-        "realtime_factor": sum(e["sim_s"] for e in episodes) / max(sum(e["wall_s"] for e in episodes), 1e-9),
+        "realtime_factor": sim_s / max(sum(e["wall_s"] for e in episodes), 1e-9),
         "per_episode": episodes,
         **settings,
     }

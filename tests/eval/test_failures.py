@@ -38,6 +38,8 @@ def test_aggregate_counts_and_keys():
     assert out["hunt_time_s_median"] is None   # episodes without the key (older runs)
     assert out["failures"]["prediction_behind"] == 2
     assert out["realtime_factor"] == pytest.approx(3.0)
+    assert out["fish_per_min"] == pytest.approx(6.0)   # 6 fish in 60 simulated s
+    assert out["aborted_descents"] == 0
     lo, hi = out["attempt_success_rate_ci95"]
     assert lo < 0.75 < hi
     for key in ("episodes", "attempts", "catches", "time_to_grasp_s_p90", "per_episode", "seed"):
