@@ -194,10 +194,12 @@ class DynamicGraspController:
             self._fired_s, self._descending = now_s, False
             self._time_close()
             self._set_hover_goal(now_s)
+            grasp = self._grasp_goal(now_s)   # hovering first: where it will descend to
         else:
             self._set_grasp_goal(now_s)
+            grasp = self.goal
         # What the controller believes, for the harness to score against the truth.
-        grasp_xyz = self._grasp_goal(now_s).base_T_tcp[:3, 3]   # a timed close hovers first
+        grasp_xyz = grasp.base_T_tcp[:3, 3]
         self._emit("attempt_started", now_s, tcp_goal_xyz=grasp_xyz.tolist(), capture_p=self.capture_p,
                    **self.track.belief(now_s, now_s + self._contact_delay_s(now_s)))
         return True

@@ -75,9 +75,9 @@ def write_catch_report(out_dir: Path, summary: dict, episodes: list[EpisodeResul
         for k in range(len(ep.attempts)):
             if len(attempt_images) < MAX_ATTEMPT_PLOTS and ep.trace is not None:
                 attempt_images.append(_attempt_plot(out_dir / f"attempt_{ep.seed}_{k + 1:02d}.png", ep, k))
-    keys = ["episodes", "attempts", "catches", "attempt_success_rate", "object_success_rate", "fish_per_min",
-            "time_to_grasp_s_median", "time_to_grasp_s_p90", "hunt_time_s_median", "lost_tracks",
-            "perception", "tracker", "predictor", "fish", "seed"]
+    keys = ["episodes", "attempts", "catches", "attempt_success_rate", "object_success_rate",
+            "fish_per_min", "time_to_grasp_s_median", "time_to_grasp_s_p90", "hunt_time_s_median",
+            "lost_tracks", "perception", "tracker", "predictor", "fish", "seed"]
     rows = "".join(f"<tr><th>{k}</th><td>{html.escape(fmt(summary.get(k)))}</td></tr>" for k in keys)
     imgs = "".join(f'<img src="{name}" alt="{name}">' for name in images)
     attempts = "".join(f'<img src="{name}" alt="{name}" width="320">' for name in attempt_images)
