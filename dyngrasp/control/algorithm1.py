@@ -228,11 +228,12 @@ class DynamicGraspController:
         jaws, width = self.jaws, self.track.width
         if jaws.closing:
             return max(jaws.contact_s(width) - now_s, 0.0)
+        travel_s = self.gripper_cfg.contact_travel_s(jaws.opening_m, width)
         if self.strategy.times_close:
-            return max(self._close_at_s - now_s, 0.0) + jaws.travel_s(jaws.opening_m, width)
+            return max(self._close_at_s - now_s, 0.0) + travel_s
         # As if the jaws closed from the grasp's entry, half the descent on (the paper's lead).
         since = now_s - self._state_since if self.state is State.GRASPING else 0.0
-        return max(jaws.travel_s(jaws.opening_m, width) - since, 0.0) + 0.5 * self.cfg.descend_time_s
+        return max(travel_s - since, 0.0) + 0.5 * self.cfg.descend_time_s
 
     def _coast(self, now_s: float) -> None:
         """Target briefly unseen: keep following its prediction, never trigger on it."""

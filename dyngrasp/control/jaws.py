@@ -21,10 +21,6 @@ class JawsCommand:
         self.close_started_s = self.release_started_s = 0.0
         self.close_from_m = gripper.max_width_m   # the opening the close started from
 
-    def travel_s(self, from_m: float, width_m: float) -> float:
-        """From an opening of from_m until the pads touch a body width_m wide (s)."""
-        return self.gripper.contact_travel_s(from_m, width_m)
-
     def close(self, now_s: float) -> None:
         self.closing = True
         self.close_started_s, self.close_from_m = now_s, self.opening_m
@@ -35,7 +31,7 @@ class JawsCommand:
 
     def contact_s(self, width_m: float) -> float:
         """When the pads of the close under way meet a body width_m wide."""
-        return self.close_started_s + self.travel_s(self.close_from_m, width_m)
+        return self.close_started_s + self.gripper.contact_travel_s(self.close_from_m, width_m)
 
     def release(self, now_s: float) -> None:
         self.releasing = True
