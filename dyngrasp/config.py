@@ -28,6 +28,21 @@ def default_tracker(perception: str, association_weights: bool = True) -> str:
 class _Section(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
+    @model_validator(mode="before")
+    @classmethod
+    def _partial_sections_keep_their_defaults(cls, data: Any) -> Any:
+        """A section whose default is tuned (not its class's) and that a config gives in part
+        keeps the tuned values of the fields it leaves out: `controller.kalman: {accel_noise:
+        1.0}` changes one field of the camera filter, not the whole filter back to the class's."""
+        if not isinstance(data, dict):
+            return data
+        out = dict(data)
+        for name, field in cls.model_fields.items():
+            given, default = out.get(name), field.default
+            if isinstance(given, dict) and isinstance(default, BaseModel) and default != type(default)():
+                out[name] = {**default.model_dump(), **given}
+        return out
+
 
 # --- robot -----------------------------------------------------------------------------------
 

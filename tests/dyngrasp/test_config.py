@@ -1,6 +1,6 @@
 import pytest
 
-from dyngrasp.config import CellConfig, load_config, parse_config
+from dyngrasp.config import CellConfig, ControllerConfig, KalmanConfig, load_config, parse_config
 from dyngrasp.exceptions import ConfigError
 
 
@@ -78,3 +78,18 @@ def test_the_task_comes_from_the_tank_unless_given():
     assert real.task.surface_z == 0.02 and real.task.target_region.max_xyz == (1, 1, 1)
     with pytest.raises(ConfigError, match="task.drop_xyz"):
         parse_config({"task": {"target_region": given, "surface_z": 0.0}})
+
+
+def test_a_partial_tuned_section_keeps_its_other_tuned_fields(tmp_path):
+    """The camera filter's defaults are tuned, not KalmanConfig's: a config changing one of
+    its fields keeps the rest; a section whose default is its class's is unaffected."""
+    tuned = ControllerConfig().kalman
+    path = tmp_path / "c.yaml"
+    path.write_text("controller:\n  kalman:\n    yaw_accel_noise: 20.0\n  tracker: nearest\n")
+    cfg = load_config(path)
+    assert cfg.controller.kalman == tuned.model_copy(update={"yaw_accel_noise": 20.0})
+    assert cfg.controller.kalman != KalmanConfig(yaw_accel_noise=20.0)
+    assert cfg.controller.tracker == "nearest"
+    path.write_text("controller:\n  kalman:\n    yaw_accel_nois: 20.0\n")
+    with pytest.raises(ConfigError, match="yaw_accel_nois"):
+        load_config(path)
