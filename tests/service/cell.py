@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import signal
 import socket
 import subprocess
@@ -37,8 +38,10 @@ class Cell:
 
     def start(self, name: str, *extra: str) -> subprocess.Popen:
         log = open(self.logs / f"{self.cfg.name}-{name}.log", "a")
+        # A crash (at exit too) leaves every thread's Python stack in the log.
+        env = {**os.environ, "PYTHONFAULTHANDLER": "1"}
         p = subprocess.Popen([sys.executable, "-m", "dyngrasp.cli", name, "--config", str(self.path),
-                              *self.ARGS[name], *extra], stdout=log, stderr=subprocess.STDOUT)
+                              *self.ARGS[name], *extra], stdout=log, stderr=subprocess.STDOUT, env=env)
         self.procs[name] = p
         return p
 
@@ -59,6 +62,12 @@ class Cell:
 
     def close(self) -> dict[str, int]:
         return {name: self.stop(name) for name in list(self.procs)}
+
+    def close_cleanly(self) -> None:
+        """Stop every process; each must exit 0, or its log is in the error."""
+        codes = self.close()
+        bad = {name: code for name, code in codes.items() if code != 0}
+        assert not bad, "\n".join(f"{name} exited {code}:\n{self.log(name)[-4000:]}" for name, code in bad.items())
 
 
 def wait_until(predicate, timeout_s: float, what: str, poll_s: float = 0.2):

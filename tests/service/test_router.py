@@ -40,7 +40,7 @@ def test_robot_and_controller_through_a_router(tmp_path):
     finally:
         control.terminate()
         assert control.wait(timeout=15) == 0
-        assert c.close() == {"sim": 0}
+        c.close_cleanly()
         router.terminate()
         assert router.wait(timeout=15) == 0
 

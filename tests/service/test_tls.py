@@ -59,7 +59,7 @@ def test_the_cell_over_tls(tmp_path):
         with CellClient(untrusting, c.cfg.name) as stranger:
             assert list(stranger.samples("robot/state", 1, 2.0)) == []
     finally:
-        assert c.close() == {"sim": 0, "control": 0}
+        c.close_cleanly()
 
 
 def _status(client):

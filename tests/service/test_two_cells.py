@@ -48,4 +48,7 @@ def test_no_cross_talk(tmp_path):
     finally:
         ca.close()
         cb.close()
-        assert a.close() == {"sim": 0} and b.close() == {"sim": 0}
+        try:
+            a.close_cleanly()
+        finally:
+            b.close_cleanly()
