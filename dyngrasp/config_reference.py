@@ -73,6 +73,9 @@ def render() -> str:
     out = ["# Config reference", "",
            "Generated from `dyngrasp/config.py` by `dyngrasp docs config`; a test fails when it is "
            "stale. Every field is optional in a YAML cell file (`configs/cell.yaml`); an unknown "
-           "field or a value outside its range is an error naming the file and the field.", ""]
+           "field or a value outside its range is an error naming the file and the field. A "
+           "section given in part keeps the defaults listed here for the fields it leaves out "
+           "(`controller.kalman` included: its defaults are the camera filter's, not the "
+           "`KalmanConfig` class's).", ""]
     _section(CellConfig, "", out)
     return "\n".join(out).rstrip() + "\n"
