@@ -6,11 +6,13 @@ measured, its speed along that axis) has the parts named by
 product's: the learned perception and its grasps, association, the camera filter, the strategy.
 
     .venv/bin/python scripts/truth_attribution.py --truth centre,yaw --seed 0 --episodes 20 --json
-        [--fish 4] [--time-limit 40] [--config C]
+        [--fish 4] [--time-limit 40] [--config C] [--speed-noise S]
 
 --truth takes any of `centre` (x, y), `along` (the centre moved along the fish's axis only),
-`yaw` and `speed`. Prints a line per episode on stderr; with --json the last stdout line is the summary
-`eval catch` prints, with the parts replaced.
+`yaw`, `speed` (on the frames that measure one: both segments' ends seen) and `speed_all` (on
+every frame, along the measured axis where the frame measures none). --speed-noise adds Gaussian
+noise of that sigma (m/s, seeded) to a true speed. Prints a line per episode on stderr; with
+--json the last stdout line is the summary `eval catch` prints, with the parts replaced.
 """
 
 from __future__ import annotations
@@ -27,12 +29,13 @@ from dyngrasp.eval.catch import CatchEpisode, aggregate
 from dyngrasp.output import jsonable, progress
 from dyngrasp.presets import with_overrides
 
-PARTS = ("centre", "along", "yaw", "speed")
+PARTS = ("centre", "along", "yaw", "speed", "speed_all")
 NEAREST_M = 0.05   # a measurement farther than this from every fish is left as it is
 
 
-def with_truth(episode: CatchEpisode, parts: set[str]) -> None:
+def with_truth(episode: CatchEpisode, parts: set[str], speed_noise_mps: float = 0.0) -> None:
     """Replace `parts` of the episode controller's object measurements by the truth."""
+    rng = np.random.default_rng(episode.seed)
     tank, estimator = episode.tank, episode.controller.track.estimator
     at_capture: dict[float, list] = {}   # capture time (s) -> each fish's (world_T_fish, velocity)
     capture, measure = tank.capture, estimator.measure
@@ -57,8 +60,11 @@ def with_truth(episode: CatchEpisode, parts: set[str]) -> None:
             centre[:2] += ((T[:2, 3] - centre[:2]) @ axis) * axis
         if "yaw" in parts:
             yaw = float(np.arctan2(axis[1], axis[0]))
-        if "speed" in parts and speed is not None:
-            speed = (float(velocity[:2] @ speed[1]), speed[1])
+        if "speed_all" in parts and speed is None:
+            speed = (0.0, np.array([np.cos(m.yaw), np.sin(m.yaw)]))
+        if ("speed" in parts or "speed_all" in parts) and speed is not None:
+            speed = (float(velocity[:2] @ speed[1]) + float(rng.normal(0.0, speed_noise_mps))
+                     if speed_noise_mps else float(velocity[:2] @ speed[1]), speed[1])
         return ObjectMeasurement(centre, yaw, speed)
 
     tank.capture = capture_with_truth
@@ -73,22 +79,26 @@ def main() -> None:
     ap.add_argument("--fish", type=int, default=4)
     ap.add_argument("--time-limit", type=float, default=40.0)
     ap.add_argument("--config", default=None, help="a cell YAML (default: the cell's defaults)")
+    ap.add_argument("--speed-noise", type=float, default=0.0, help="sigma (m/s) added to a true speed")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     parts = set(filter(None, args.truth.split(",")))
     if not parts or parts - set(PARTS):
         ap.error(f"--truth: choose among {', '.join(PARTS)} (got {args.truth!r})")
+    if args.speed_noise < 0 or (args.speed_noise and not parts & {"speed", "speed_all"}):
+        ap.error("--speed-noise: a sigma >= 0 (m/s), with --truth speed or speed_all")
     cfg = with_overrides(load_config(args.config), count=args.fish)
     episodes = []
     for k in range(args.episodes):
         ep = CatchEpisode(cfg, args.seed + k, args.time_limit)
-        with_truth(ep, parts)
+        with_truth(ep, parts, args.speed_noise)
         result = ep.run().summary()
         episodes.append(result)
         progress(f"seed {args.seed + k}: {result['catches']}/{result['attempts']} attempts caught, "
                  f"{result['failures']['poor_grasp_pushed']} pushed")
     summary = aggregate(episodes, {"seed": args.seed, "fish": args.fish, "time_limit_s": args.time_limit,
-                                   "truth": sorted(parts), "config": args.config})
+                                   "truth": sorted(parts), "speed_noise_mps": args.speed_noise,
+                                   "config": args.config})
     print(f"{summary['catches']}/{summary['attempts']} attempts caught "
           f"({100 * summary['attempt_success_rate']:.1f}%), {summary['failures']['poor_grasp_pushed']} pushed")
     if args.json:
