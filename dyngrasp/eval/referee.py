@@ -29,6 +29,7 @@ class Attempt:
     touched: bool = False
     held: bool = False
     unreachable: bool = False
+    aborted: bool = False      # the controller called the descent off before closing
     closed_s: float | None = None
     offset_along_motion_m: float = 0.0
     caught: bool = False
@@ -88,6 +89,8 @@ def classify_failure(a: Attempt) -> str:
         return "poor_grasp_pushed"       # one finger hit it and pushed it off
     if a.unreachable:
         return "unreachable"             # the servo clamped or halted during the grasp
+    if a.aborted:
+        return "descent_aborted"         # called off before closing, the fish untouched
     return "prediction_behind" if a.offset_along_motion_m > 0 else "prediction_ahead"
 
 
@@ -166,7 +169,8 @@ class Referee:
             self._phase = "ready"
             if self.attempt is not None:
                 a, self.attempt = self.attempt, None
-                a.cause = "descent_aborted"
+                a.aborted = True
+                a.cause = classify_failure(a)   # a pad that touched it on the way down pushed it
         elif kind in ("missed", "released", "aborted"):
             self._phase, self._hunt_started_s = "ready", None
             if self.attempt is not None:

@@ -19,6 +19,9 @@ def attempt(**kw):
     ({"held": True, "touched": True}, "slipped_away"),
     ({"touched": True}, "poor_grasp_pushed"),
     ({"unreachable": True}, "unreachable"),
+    ({"aborted": True}, "descent_aborted"),
+    ({"aborted": True, "touched": True}, "poor_grasp_pushed"),
+    ({"aborted": True, "fish": 3}, "correspondence_switch"),
     ({"offset_along_motion_m": 0.03}, "prediction_behind"),
     ({"offset_along_motion_m": -0.03}, "prediction_ahead"),
 ])
