@@ -399,8 +399,9 @@ class ControllerConfig(_Section):
         "grasps are at the true centre)."))
     refine_while_grasping: bool = Field(False, description=(
         "Keep measuring the target while the TCP descends and the fingers close (the paper's). "
-        "False: the prediction made at line 18 stands; "
-        "a wrist camera that close sees only the object's far end, inside its minimum range."))
+        "False: the prediction made when the descent starts stands (at line 18, or when a timed "
+        "close's hover ends); a wrist camera that close sees only the object's far end, inside "
+        "its minimum range."))
     lift_height_m: float = Field(0.15, gt=0.05, le=0.5, description="Above the water surface.")
     max_approach_tilt_deg: float = Field(30.0, gt=0, le=90, description="Grasps steeper are ignored.")
     nearest_max_jump_m: float = Field(0.06, gt=0, description="nearest: farther is a lost track.")
