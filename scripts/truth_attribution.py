@@ -63,8 +63,8 @@ def with_truth(episode: CatchEpisode, parts: set[str], speed_noise_mps: float = 
         if "speed_all" in parts and speed is None:
             speed = (0.0, np.array([np.cos(m.yaw), np.sin(m.yaw)]))
         if ("speed" in parts or "speed_all" in parts) and speed is not None:
-            speed = (float(velocity[:2] @ speed[1]) + float(rng.normal(0.0, speed_noise_mps))
-                     if speed_noise_mps else float(velocity[:2] @ speed[1]), speed[1])
+            noise = float(rng.normal(0.0, speed_noise_mps)) if speed_noise_mps else 0.0
+            speed = (float(velocity[:2] @ speed[1]) + noise, speed[1])
         return ObjectMeasurement(centre, yaw, speed)
 
     tank.capture = capture_with_truth
