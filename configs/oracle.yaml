@@ -6,9 +6,12 @@ controller:
   perception: oracle
   grasp_extra_depth_m: 0.0
   kalman:
-    model: cv
+    # Constant acceleration: the oracle's pushes were fish changing speed as line 18 fired,
+    # and a velocity state that lags them misses the contact (40 episodes of 8 fish: 310/333
+    # caught against 309/339 with constant velocity, 20 pushes against 26; docs/history.md).
+    model: ca
     motion: along_axis
-    accel_noise: 1.5
+    accel_noise: 5.0
     z_accel_noise: 0.3
     yaw_accel_noise: 6.0
     position_noise_m: 0.004

@@ -17,11 +17,11 @@ pytestmark = pytest.mark.regression
 SEEDS = (0, 1)
 FISH = 3
 TIME_LIMIT_S = 60.0
-# Measured on these seeds: 6/6 fish, 6/8 attempts with the triggered camera, 6/7 with a
-# free-running one (2026-12-24; 6/6 when this test was written). Over 12 episodes of 8 fish the two
-# cameras catch alike (83/103 against 84/105): the two pushes here are the margin of a single
-# attempt. One missed fish, and one failed attempt more than measured (6/9), are tolerated
-# (simulator builds differ in the last bits); less is a regression.
+# Measured on these seeds: 6/6 fish, 6/6 attempts with the oracle's constant-acceleration filter
+# (2026-12-25); 6/8 with constant velocity and the triggered camera, 6/7 with a free-running one
+# (2026-12-24). Over 12 episodes of 8 fish the two cameras catch alike (83/103 against 84/105).
+# One missed fish, and three failed attempts (6/9), are tolerated (simulator builds differ in the
+# last bits); less is a regression.
 MIN_FISH_CAUGHT = 5
 MIN_ATTEMPT_SUCCESS = 0.66
 
