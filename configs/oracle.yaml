@@ -22,7 +22,8 @@ controller:
     speed_noise_mps: null
     speed_gate_chi2: 9.0
   # intercept's capture chance: the spread of the oracle's own predictions at contact
-  # (eval catch --perception oracle, seeds 0-9, 8 fish: trigger_error.at_contact p50 / 0.674)
+  # (eval catch --perception oracle, seeds 0-9, 8 fish: trigger_error.at_contact p50 / 0.674;
+  # measured on 2026-12-22 with the constant-velocity filter, not re-read since)
   capture_sigma_along_m: 0.005
   capture_sigma_across_m: 0.005
   capture_sigma_yaw_deg: 10.0
